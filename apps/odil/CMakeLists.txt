@@ -5,8 +5,14 @@ if(NOT TARGET odil_sim)
 endif()
 file(GLOB ODIL_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
 add_executable(odil ${ODIL_APP_SOURCES})
-target_link_libraries(odil PRIVATE odil::sim odil::kinematics odil::config CLI11::CLI11
-                                   nlohmann_json::nlohmann_json)
+target_link_libraries(odil PRIVATE odil::sim odil::kinematics odil::perception odil::estimation
+                                   odil::config CLI11::CLI11 nlohmann_json::nlohmann_json)
+# Modules that appear as they are built (each has sources only once someone writes them).
+foreach(module servo coordination demo tasks)
+  if(TARGET odil_${module})
+    target_link_libraries(odil PRIVATE odil::${module})
+  endif()
+endforeach()
 target_compile_definitions(odil PRIVATE ODIL_VERSION="${PROJECT_VERSION}")
 odil_apply_flags(odil)
 if(ODIL_BUILD_TESTS)
