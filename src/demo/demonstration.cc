@@ -1,0 +1,648 @@
+#include "odil/demo/demonstration.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+#include <system_error>
+#include <vector>
+
+#include "odil/camera/image_io.h"
+#include "odil/config/output_dir.h"
+#include "odil/config/yaml_node.h"
+
+// The on-disk layout is documented in docs/demo-format.md; keep the two in step.
+
+namespace odil::demo {
+namespace {
+
+namespace fs = std::filesystem;
+using config::ConfigError;
+using config::YamlNode;
+using coordination::JointTrajectory;
+using coordination::KeyPose;
+using coordination::KeyPoseFrame;
+using coordination::Primitive;
+using coordination::TaskPlan;
+using geometry::Pose;
+using robot::Arm;
+using robot::kArmDof;
+using robot::kNumArms;
+
+constexpr char kYamlFile[] = "demo.yaml";
+constexpr char kTrajectoryFile[] = "trajectory.csv";
+
+// Depth PNG units. 1 mm is the RealSense Z16 default (the global D415); 0.1 mm is the D405's
+// depth unit (librealsense depth scale 1e-4), so storing the wrist camera in mm would throw away
+// the sensor's own resolution, which matters at its 7-50 cm working range (docs/camera.md).
+constexpr double kMillimetreUnitsPerM = 1000.0;
+constexpr double kTenthMillimetreUnitsPerM = 10000.0;
+constexpr double kMaxDepthUnits = 65535.0;  // 16-bit PNG.
+
+// A quaternion read from a file must be unit length up to what a person or another tool typing
+// ~7 significant digits produces; anything further off is a typo, not rounding.
+constexpr double kQuaternionNormTolerance = 1e-6;
+// The optional 4x4 matrix is for readers; it must agree with xyz + quat_xyzw to the same
+// ~7-digit level (the value Pose::FromMatrix uses to call a matrix a rotation), or one of the
+// two was edited and we cannot know which is meant.
+constexpr double kMatrixAgreementTolerance = 1e-6;
+
+const std::array<const char*, 2> kCameraSlots = {"global", "wrist"};
+
+// --- Writing helpers ---------------------------------------------------------------------------
+
+// The shortest %.Ng (N = 15..17) that parses back to exactly x, so files stay readable (0.1, not
+// 0.10000000000000001) and a round trip is bit-exact.
+std::string FormatDouble(double x) {
+  char buffer[40];
+  for (int precision = 15; precision <= 17; ++precision) {
+    std::snprintf(buffer, sizeof buffer, "%.*g", precision, x);
+    if (std::strtod(buffer, nullptr) == x) break;
+  }
+  return buffer;
+}
+
+template <typename Vector>
+void EmitNumbers(YAML::Emitter& out, const Vector& values) {
+  out << YAML::Flow << YAML::BeginSeq;
+  for (int i = 0; i < static_cast<int>(values.size()); ++i) out << FormatDouble(values[i]);
+  out << YAML::EndSeq;
+}
+
+void EmitPose(YAML::Emitter& out, const Pose& X) {
+  const Eigen::Quaterniond& q = X.rotation();
+  const Eigen::Matrix4d T = X.matrix();
+  out << YAML::BeginMap;
+  out << YAML::Key << "xyz" << YAML::Value;
+  EmitNumbers(out, X.translation());
+  out << YAML::Key << "quat_xyzw" << YAML::Value;
+  EmitNumbers(out, Eigen::Vector4d(q.x(), q.y(), q.z(), q.w()));
+  out << YAML::Key << "matrix" << YAML::Value << YAML::BeginSeq;
+  for (int r = 0; r < 4; ++r) EmitNumbers(out, Eigen::Vector4d(T.row(r).transpose()));
+  out << YAML::EndSeq << YAML::EndMap;
+}
+
+const char* ToString(KeyPoseFrame frame) {
+  return frame == KeyPoseFrame::kObject ? "object" : "robot";
+}
+
+std::vector<std::string> TrajectoryColumns() {
+  std::vector<std::string> columns = {"t_s"};
+  for (int a = 0; a < kNumArms; ++a) {
+    const std::string arm = robot::ToString(static_cast<Arm>(a));
+    for (int j = 1; j <= kArmDof; ++j) columns.push_back(arm + "_q" + std::to_string(j) + "_rad");
+  }
+  for (int a = 0; a < kNumArms; ++a) {
+    const std::string arm = robot::ToString(static_cast<Arm>(a));
+    columns.push_back(arm + "_gripper_opening_m");
+    columns.push_back(arm + "_gripper_force_n");
+  }
+  return columns;
+}
+
+std::string Join(const std::vector<std::string>& items, const std::string& separator) {
+  std::string text;
+  for (size_t i = 0; i < items.size(); ++i) text += (i ? separator : "") + items[i];
+  return text;
+}
+
+// Prefer the camera's own depth unit; fall back to mm if the image reaches beyond what 16 bits
+// hold at 0.1 mm (6.5535 m), e.g. a noiseless render that sees the far background.
+double ChooseDepthUnitsPerM(const std::string& slot, const cv::Mat& depth_m) {
+  const double preferred = slot == "wrist" ? kTenthMillimetreUnitsPerM : kMillimetreUnitsPerM;
+  double max_depth_m = 0.0;
+  for (int v = 0; v < depth_m.rows; ++v) {
+    const float* z = depth_m.ptr<float>(v);
+    for (int u = 0; u < depth_m.cols; ++u) {
+      if (std::isfinite(z[u])) max_depth_m = std::max(max_depth_m, static_cast<double>(z[u]));
+    }
+  }
+  return max_depth_m * preferred < kMaxDepthUnits + 0.5 ? preferred : kMillimetreUnitsPerM;
+}
+
+[[noreturn]] void FailSave(const fs::path& dir, const std::string& what) {
+  throw ConfigError(dir.string() + ": cannot save the demonstration: " + what);
+}
+
+// Checks what the loader would refuse, so a demo that saves also loads.
+void CheckSavable(const Demonstration& demo, const fs::path& dir) {
+  if (demo.task.empty()) FailSave(dir, "task name is empty");
+  for (const char* slot : kCameraSlots) {
+    const BottleneckView& view = std::string(slot) == "global" ? demo.global : demo.wrist;
+    std::string why;
+    if (!camera::ValidateFrame(view.frame, &why)) {
+      FailSave(dir, std::string(slot) + " camera frame: " + why);
+    }
+    if (!camera::ValidateMask(view.mask, view.frame.intrinsics, &why)) {
+      FailSave(dir, std::string(slot) + " camera mask: " + why);
+    }
+    if (cv::countNonZero(view.mask) == 0) {
+      FailSave(dir, std::string(slot) + " camera mask is empty (no object pixels)");
+    }
+  }
+  try {
+    demo.trajectory.Validate();
+  } catch (const std::invalid_argument& e) {
+    FailSave(dir, std::string("trajectory: ") + e.what());
+  }
+  try {
+    demo.plan.Validate();
+  } catch (const std::invalid_argument& e) {
+    FailSave(dir, std::string("task plan: ") + e.what());
+  }
+  if (demo.plan.servo_arm != demo.servo_arm) {
+    FailSave(dir, std::string("the task plan's servo arm (") +
+                      robot::ToString(demo.plan.servo_arm) + ") is not the demo's (" +
+                      robot::ToString(demo.servo_arm) + ")");
+  }
+}
+
+void WriteTrajectoryCsv(const std::string& path, const JointTrajectory& trajectory) {
+  std::ofstream out(path);
+  out << Join(TrajectoryColumns(), ",") << "\n";
+  for (size_t i = 0; i < trajectory.size(); ++i) {
+    std::vector<std::string> row = {FormatDouble(trajectory.t_s[i])};
+    for (int a = 0; a < kNumArms; ++a) {
+      for (int j = 0; j < kArmDof; ++j) row.push_back(FormatDouble(trajectory.q_rad[a][i][j]));
+    }
+    for (int a = 0; a < kNumArms; ++a) {
+      row.push_back(FormatDouble(trajectory.gripper_opening_m[a][i]));
+      row.push_back(FormatDouble(trajectory.gripper_force_n[a][i]));
+    }
+    out << Join(row, ",") << "\n";
+  }
+  out.close();
+  if (!out) throw ConfigError(path + ": could not write the file (permissions or disk space?)");
+}
+
+std::string EmitYaml(const Demonstration& demo, const std::array<double, 2>& depth_units_per_m) {
+  YAML::Emitter out;
+  out << YAML::Comment("odil demonstration; the format is described in docs/demo-format.md");
+  out << YAML::BeginMap;
+  out << YAML::Key << "format_version" << YAML::Value << kFormatVersion;
+  out << YAML::Key << "task" << YAML::Value << demo.task;
+  out << YAML::Key << "created_by" << YAML::Value << demo.created_by;
+  out << YAML::Key << "servo_arm" << YAML::Value << robot::ToString(demo.servo_arm);
+  out << YAML::Key << "X_RB" << YAML::Value;
+  EmitPose(out, demo.X_RB);
+
+  const robot::JointState& state = demo.bottleneck_state;
+  out << YAML::Key << "bottleneck_state" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "stamp_s" << YAML::Value << FormatDouble(state.stamp_s);
+  for (int a = 0; a < kNumArms; ++a) {
+    out << YAML::Key << robot::ToString(static_cast<Arm>(a)) << YAML::Value << YAML::BeginMap;
+    out << YAML::Key << "position_rad" << YAML::Value;
+    EmitNumbers(out, state.position_rad[a]);
+    out << YAML::Key << "velocity_rad_s" << YAML::Value;
+    EmitNumbers(out, state.velocity_rad_s[a]);
+    out << YAML::Key << "gripper_opening_m" << YAML::Value
+        << FormatDouble(state.gripper_opening_m[a]);
+    out << YAML::EndMap;
+  }
+  out << YAML::EndMap;
+
+  out << YAML::Key << "cameras" << YAML::Value << YAML::BeginMap;
+  for (int c = 0; c < 2; ++c) {
+    const std::string slot = kCameraSlots[c];
+    const BottleneckView& view = c == 0 ? demo.global : demo.wrist;
+    const camera::Intrinsics& K = view.frame.intrinsics;
+    out << YAML::Key << slot << YAML::Value << YAML::BeginMap;
+    out << YAML::Key << "name" << YAML::Value << view.camera;
+    out << YAML::Key << "stamp_s" << YAML::Value << FormatDouble(view.frame.stamp_s);
+    out << YAML::Key << "intrinsics" << YAML::Value << YAML::Flow << YAML::BeginMap;
+    out << YAML::Key << "width" << YAML::Value << K.width;
+    out << YAML::Key << "height" << YAML::Value << K.height;
+    out << YAML::Key << "fx" << YAML::Value << FormatDouble(K.fx);
+    out << YAML::Key << "fy" << YAML::Value << FormatDouble(K.fy);
+    out << YAML::Key << "cx" << YAML::Value << FormatDouble(K.cx);
+    out << YAML::Key << "cy" << YAML::Value << FormatDouble(K.cy);
+    out << YAML::EndMap;
+    out << YAML::Key << (slot == "global" ? "X_RC" : "X_EC") << YAML::Value;
+    EmitPose(out, view.X_extrinsics);
+    out << YAML::Key << "rgb" << YAML::Value << slot + "_rgb.png";
+    out << YAML::Key << "depth" << YAML::Value << slot + "_depth.png";
+    out << YAML::Key << "depth_units_per_m" << YAML::Value << FormatDouble(depth_units_per_m[c]);
+    out << YAML::Key << "mask" << YAML::Value << slot + "_mask.png";
+    out << YAML::EndMap;
+  }
+  out << YAML::EndMap;
+
+  out << YAML::Key << "trajectory" << YAML::Value << kTrajectoryFile;
+
+  const TaskPlan& plan = demo.plan;
+  out << YAML::Key << "plan" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "paradigm" << YAML::Value << coordination::ToString(plan.paradigm);
+  out << YAML::Key << "servo_arm" << YAML::Value << robot::ToString(plan.servo_arm);
+  out << YAML::Key << "primitives" << YAML::Value << YAML::BeginMap;
+  for (int a = 0; a < kNumArms; ++a) {
+    out << YAML::Key << robot::ToString(static_cast<Arm>(a)) << YAML::Value << YAML::BeginSeq;
+    for (const Primitive& p : plan.primitives[a]) {
+      out << YAML::BeginMap;
+      out << YAML::Key << "kind" << YAML::Value << coordination::ToString(p.kind);
+      out << YAML::Key << "t_begin_s" << YAML::Value << FormatDouble(p.t_begin_s);
+      out << YAML::Key << "t_end_s" << YAML::Value << FormatDouble(p.t_end_s);
+      if (!p.object.empty()) out << YAML::Key << "object" << YAML::Value << p.object;
+      if (!p.key_poses.empty()) {
+        out << YAML::Key << "key_poses" << YAML::Value << YAML::BeginSeq;
+        for (const KeyPose& key : p.key_poses) {
+          out << YAML::BeginMap;
+          out << YAML::Key << "X_RE" << YAML::Value;
+          EmitPose(out, key.X_RE);
+          out << YAML::Key << "frame" << YAML::Value << ToString(key.frame);
+          out << YAML::Key << "linear" << YAML::Value << key.linear;
+          out << YAML::Key << "gripper_opening_m" << YAML::Value
+              << FormatDouble(key.gripper_opening_m);
+          out << YAML::Key << "gripper_force_n" << YAML::Value << FormatDouble(key.gripper_force_n);
+          out << YAML::Key << "dwell_s" << YAML::Value << FormatDouble(key.dwell_s);
+          out << YAML::EndMap;
+        }
+        out << YAML::EndSeq;
+      }
+      out << YAML::EndMap;
+    }
+    out << YAML::EndSeq;
+  }
+  out << YAML::EndMap << YAML::EndMap;
+  out << YAML::EndMap;
+  if (!out.good()) throw std::logic_error("demo.yaml emitter: " + out.GetLastError());
+  return std::string(out.c_str()) + "\n";
+}
+
+// --- Reading helpers ---------------------------------------------------------------------------
+
+void RequireMap(const YamlNode& node) {
+  if (!node.IsDefined()) node.Fail("missing required field");
+  if (!node.IsMap()) node.Fail("expected a map");
+}
+
+Pose ReadPose(const YamlNode& node) {
+  RequireMap(node);
+  node.CheckKeys({"xyz", "quat_xyzw", "matrix"});
+  const Eigen::Vector3d xyz = node["xyz"].AsVector<3>();
+  const Eigen::Vector4d q_xyzw = node["quat_xyzw"].AsVector<4>();
+  if (std::abs(q_xyzw.norm() - 1.0) > kQuaternionNormTolerance) {
+    node["quat_xyzw"].Fail("quaternion has norm " + FormatDouble(q_xyzw.norm()) +
+                           ", expected 1 (x, y, z, w order)");
+  }
+  const Pose X(Eigen::Quaterniond(q_xyzw[3], q_xyzw[0], q_xyzw[1], q_xyzw[2]), xyz);
+  if (node.Has("matrix")) {
+    const YamlNode rows = node["matrix"];
+    if (!rows.IsSequence() || rows.size() != 4) rows.Fail("expected 4 rows of 4 numbers");
+    Eigen::Matrix4d T;
+    for (size_t r = 0; r < 4; ++r) T.row(r) = rows[r].AsVector<4>().transpose();
+    const double disagreement = (T - X.matrix()).cwiseAbs().maxCoeff();
+    if (!(disagreement <= kMatrixAgreementTolerance)) {
+      rows.Fail("disagrees with xyz and quat_xyzw by " + FormatDouble(disagreement) +
+                " (edit both, or delete the matrix: it is only for reading)");
+    }
+  }
+  return X;
+}
+
+robot::Arm ReadArm(const YamlNode& node) {
+  try {
+    return robot::ArmFromString(node.AsString());
+  } catch (const std::invalid_argument& e) {
+    node.Fail(e.what());
+  }
+}
+
+// A file named in demo.yaml: a plain name inside the demo folder (a path would let a demo depend
+// on files outside itself and break when copied).
+std::string ReadFileName(const YamlNode& node, const fs::path& dir) {
+  const std::string name = node.AsString();
+  const fs::path p(name);
+  if (name.empty() || p.has_parent_path() || p.is_absolute() || name == "." || name == "..") {
+    node.Fail("'" + name + "' must be a plain file name inside the demo folder");
+  }
+  const fs::path full = dir / name;
+  std::error_code ec;
+  if (!fs::is_regular_file(full, ec)) node.Fail("file '" + full.string() + "' does not exist");
+  return full.string();
+}
+
+camera::Intrinsics ReadIntrinsics(const YamlNode& node) {
+  RequireMap(node);
+  node.CheckKeys({"width", "height", "fx", "fy", "cx", "cy"});
+  camera::Intrinsics K;
+  K.width = node["width"].AsInt();
+  K.height = node["height"].AsInt();
+  K.fx = node["fx"].AsDouble();
+  K.fy = node["fy"].AsDouble();
+  K.cx = node["cx"].AsDouble();
+  K.cy = node["cy"].AsDouble();
+  try {
+    K.Validate();
+  } catch (const std::invalid_argument& e) {
+    node.Fail(e.what());
+  }
+  return K;
+}
+
+std::string SizeText(const cv::Mat& image) {
+  return std::to_string(image.cols) + "x" + std::to_string(image.rows);
+}
+
+// The image at `path` (named by `file_node`) must have the size the intrinsics give.
+void RequireSize(const cv::Mat& image, const std::string& path, const YamlNode& file_node,
+                 const camera::Intrinsics& K, const YamlNode& intrinsics_node) {
+  if (image.cols != K.width || image.rows != K.height) {
+    throw ConfigError(path + " (" + file_node.path() + "): image is " + SizeText(image) + " but " +
+                      intrinsics_node.source() + ": " + intrinsics_node.path() + " says " +
+                      std::to_string(K.width) + "x" + std::to_string(K.height));
+  }
+}
+
+BottleneckView ReadView(const YamlNode& node, const std::string& slot, const fs::path& dir) {
+  RequireMap(node);
+  const char* extrinsics_key = slot == "global" ? "X_RC" : "X_EC";
+  node.CheckKeys({"name", "stamp_s", "intrinsics", extrinsics_key, "rgb", "depth",
+                  "depth_units_per_m", "mask"});
+  BottleneckView view;
+  view.camera = node["name"].AsString();
+  view.frame.stamp_s = node["stamp_s"].AsDouble();
+  const YamlNode intrinsics_node = node["intrinsics"];
+  const camera::Intrinsics K = ReadIntrinsics(intrinsics_node);
+  view.frame.intrinsics = K;
+  view.X_extrinsics = ReadPose(node[extrinsics_key]);
+
+  const YamlNode units_node = node["depth_units_per_m"];
+  const double units_per_m = units_node.AsDouble();
+  if (!(units_per_m > 0.0)) units_node.Fail("expected a positive number of depth units per metre");
+
+  // image_io names the function, path and problem; the field tells the user which entry of
+  // demo.yaml pointed there.
+  auto read = [&](const char* key, auto reader) {
+    const YamlNode file_node = node[key];
+    const std::string path = ReadFileName(file_node, dir);
+    cv::Mat image;
+    try {
+      image = reader(path);
+    } catch (const std::runtime_error& e) {
+      file_node.Fail(e.what());
+    }
+    RequireSize(image, path, file_node, K, intrinsics_node);
+    return image;
+  };
+  view.frame.rgb = read("rgb", [](const std::string& p) { return camera::ReadRgbPng(p); });
+  view.frame.depth_m =
+      read("depth", [&](const std::string& p) { return camera::ReadDepthPng(p, units_per_m); });
+  const cv::Mat mask = read("mask", [](const std::string& p) { return camera::ReadMaskPng(p); });
+  if (cv::countNonZero(mask) == 0) {
+    throw ConfigError(ReadFileName(node["mask"], dir) +
+                      ": mask is empty (no object pixels); the servo needs the object segmented");
+  }
+  // Nonzero = object (other tools may store 1); the in-memory convention is 255.
+  cv::compare(mask, 0, view.mask, cv::CMP_NE);
+  return view;
+}
+
+robot::JointState ReadJointState(const YamlNode& node) {
+  RequireMap(node);
+  node.CheckKeys({"stamp_s", "left", "right"});
+  robot::JointState state;
+  state.stamp_s = node["stamp_s"].AsDouble();
+  for (int a = 0; a < kNumArms; ++a) {
+    const YamlNode arm = node[robot::ToString(static_cast<Arm>(a))];
+    RequireMap(arm);
+    arm.CheckKeys({"position_rad", "velocity_rad_s", "gripper_opening_m"});
+    state.position_rad[a] = arm["position_rad"].AsVector<kArmDof>();
+    state.velocity_rad_s[a] = arm["velocity_rad_s"].AsVector<kArmDof>();
+    state.gripper_opening_m[a] = arm["gripper_opening_m"].AsDouble();
+  }
+  return state;
+}
+
+KeyPose ReadKeyPose(const YamlNode& node) {
+  RequireMap(node);
+  node.CheckKeys({"X_RE", "frame", "linear", "gripper_opening_m", "gripper_force_n", "dwell_s"});
+  KeyPose key;
+  key.X_RE = ReadPose(node["X_RE"]);
+  const std::string frame = node["frame"].AsString();
+  if (frame == "object") {
+    key.frame = KeyPoseFrame::kObject;
+  } else if (frame == "robot") {
+    key.frame = KeyPoseFrame::kRobot;
+  } else {
+    node["frame"].Fail("unknown key pose frame '" + frame + "' (expected object or robot)");
+  }
+  key.linear = node["linear"].AsBool();
+  key.gripper_opening_m = node["gripper_opening_m"].AsDouble();
+  key.gripper_force_n = node["gripper_force_n"].AsDouble();
+  key.dwell_s = node["dwell_s"].AsDouble();
+  return key;
+}
+
+TaskPlan ReadPlan(const YamlNode& node) {
+  RequireMap(node);
+  node.CheckKeys({"paradigm", "servo_arm", "primitives"});
+  TaskPlan plan;
+  try {
+    plan.paradigm = coordination::ParadigmFromString(node["paradigm"].AsString());
+  } catch (const std::invalid_argument& e) {
+    node["paradigm"].Fail(e.what());
+  }
+  plan.servo_arm = ReadArm(node["servo_arm"]);
+  const YamlNode primitives = node["primitives"];
+  RequireMap(primitives);
+  primitives.CheckKeys({"left", "right"});
+  for (int a = 0; a < kNumArms; ++a) {
+    const YamlNode list = primitives[robot::ToString(static_cast<Arm>(a))];
+    if (!list.IsDefined()) continue;  // An arm without primitives may be omitted.
+    if (!list.IsSequence()) list.Fail("expected a list of primitives");
+    for (size_t i = 0; i < list.size(); ++i) {
+      const YamlNode p_node = list[i];
+      RequireMap(p_node);
+      p_node.CheckKeys({"kind", "t_begin_s", "t_end_s", "object", "key_poses"});
+      Primitive p;
+      try {
+        p.kind = coordination::PrimitiveKindFromString(p_node["kind"].AsString());
+      } catch (const std::invalid_argument& e) {
+        p_node["kind"].Fail(e.what());
+      }
+      p.t_begin_s = p_node["t_begin_s"].AsDouble();
+      p.t_end_s = p_node["t_end_s"].AsDouble();
+      p.object = p_node.StringOr("object", "");
+      const YamlNode keys = p_node["key_poses"];
+      if (keys.IsDefined()) {
+        if (!keys.IsSequence()) keys.Fail("expected a list of key poses");
+        for (size_t k = 0; k < keys.size(); ++k) p.key_poses.push_back(ReadKeyPose(keys[k]));
+      }
+      plan.primitives[a].push_back(std::move(p));
+    }
+  }
+  try {
+    plan.Validate();
+  } catch (const std::invalid_argument& e) {
+    node.Fail(std::string("invalid task plan: ") + e.what());
+  }
+  return plan;
+}
+
+// Splits on every comma, keeping empty fields (so "a,b," has three), and trims spaces and a
+// trailing '\r' (a file edited on Windows).
+std::vector<std::string> SplitCsvLine(const std::string& line) {
+  std::vector<std::string> cells;
+  std::string cell;
+  size_t start = 0;
+  while (true) {
+    const size_t comma = line.find(',', start);
+    cell = line.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+    const size_t first = cell.find_first_not_of(" \t\r");
+    const size_t last = cell.find_last_not_of(" \t\r");
+    cells.push_back(first == std::string::npos ? "" : cell.substr(first, last - first + 1));
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  return cells;
+}
+
+JointTrajectory ReadTrajectoryCsv(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw ConfigError(path + ": cannot open file (missing or unreadable)");
+  const std::vector<std::string> columns = TrajectoryColumns();
+  std::string line;
+  if (!std::getline(in, line)) {
+    throw ConfigError(path + ": file is empty (expected a header row: " + Join(columns, ",") + ")");
+  }
+  const std::vector<std::string> header = SplitCsvLine(line);
+  if (header.size() != columns.size()) {
+    throw ConfigError(path + ": line 1 (header): expected " + std::to_string(columns.size()) +
+                      " columns (" + Join(columns, ",") + "), got " +
+                      std::to_string(header.size()));
+  }
+  for (size_t c = 0; c < columns.size(); ++c) {
+    if (header[c] != columns[c]) {
+      throw ConfigError(path + ": line 1 (header): column " + std::to_string(c + 1) + " is '" +
+                        header[c] + "', expected '" + columns[c] + "'");
+    }
+  }
+
+  JointTrajectory trajectory;
+  std::vector<double> row(columns.size());
+  int line_number = 1;
+  while (std::getline(in, line)) {
+    ++line_number;
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;  // Blank line.
+    const std::string where = path + ": line " + std::to_string(line_number) + " (sample " +
+                              std::to_string(trajectory.size()) + ")";
+    const std::vector<std::string> cells = SplitCsvLine(line);
+    if (cells.size() != columns.size()) {
+      throw ConfigError(where + ": expected " + std::to_string(columns.size()) + " columns, got " +
+                        std::to_string(cells.size()));
+    }
+    for (size_t c = 0; c < cells.size(); ++c) {
+      char* end = nullptr;
+      const double value = std::strtod(cells[c].c_str(), &end);
+      if (cells[c].empty() || *end != '\0' || !std::isfinite(value)) {
+        throw ConfigError(where + ", column " + std::to_string(c + 1) + " '" + columns[c] +
+                          "': expected a finite number, got '" + cells[c] + "'");
+      }
+      row[c] = value;
+    }
+    if (!trajectory.t_s.empty() && !(row[0] > trajectory.t_s.back())) {
+      throw ConfigError(where + ", column 1 't_s': time " + FormatDouble(row[0]) +
+                        " s is not after the previous sample's " +
+                        FormatDouble(trajectory.t_s.back()) + " s (times must strictly increase)");
+    }
+    trajectory.t_s.push_back(row[0]);
+    size_t c = 1;
+    for (int a = 0; a < kNumArms; ++a) {
+      robot::ArmJoints q;
+      for (int j = 0; j < kArmDof; ++j) q[j] = row[c++];
+      trajectory.q_rad[a].push_back(q);
+    }
+    for (int a = 0; a < kNumArms; ++a) {
+      trajectory.gripper_opening_m[a].push_back(row[c++]);
+      trajectory.gripper_force_n[a].push_back(row[c++]);
+    }
+  }
+  try {
+    trajectory.Validate();
+  } catch (const std::invalid_argument& e) {
+    throw ConfigError(path + ": " + e.what());
+  }
+  return trajectory;
+}
+
+}  // namespace
+
+void SaveDemonstration(const Demonstration& demo, const fs::path& dir, bool force) {
+  CheckSavable(demo, dir);
+  config::OutputDir out(dir, force);  // Refuses a non-empty `dir` before anything is written.
+  std::array<double, 2> depth_units_per_m{};
+  try {
+    for (int c = 0; c < 2; ++c) {
+      const std::string slot = kCameraSlots[c];
+      const BottleneckView& view = c == 0 ? demo.global : demo.wrist;
+      depth_units_per_m[c] = ChooseDepthUnitsPerM(slot, view.frame.depth_m);
+      camera::WriteRgbPng(out.Path(slot + "_rgb.png"), view.frame.rgb);
+      camera::WriteDepthPng(out.Path(slot + "_depth.png"), view.frame.depth_m,
+                            depth_units_per_m[c]);
+      camera::WriteMaskPng(out.Path(slot + "_mask.png"), view.mask);
+    }
+  } catch (const std::runtime_error& e) {
+    // Leaving `out` unwound removes the staging folder: no partial demo appears at `dir`.
+    FailSave(dir, e.what());
+  }
+  WriteTrajectoryCsv(out.Path(kTrajectoryFile), demo.trajectory);
+  const std::string yaml_path = out.Path(kYamlFile);
+  std::ofstream yaml(yaml_path);
+  yaml << EmitYaml(demo, depth_units_per_m);
+  yaml.close();
+  if (!yaml)
+    throw ConfigError(yaml_path + ": could not write the file (permissions or disk space?)");
+  out.Commit();
+}
+
+Demonstration LoadDemonstration(const fs::path& dir) {
+  std::error_code ec;
+  if (!fs::exists(dir, ec)) throw ConfigError(dir.string() + ": demo folder does not exist");
+  if (!fs::is_directory(dir, ec)) throw ConfigError(dir.string() + ": is not a demo folder");
+  const fs::path yaml_path = dir / kYamlFile;
+  if (!fs::is_regular_file(yaml_path, ec)) {
+    throw ConfigError(yaml_path.string() + ": missing (every demo folder has a demo.yaml)");
+  }
+  const YamlNode root = YamlNode::LoadFile(yaml_path.string());
+  RequireMap(root);
+
+  // The version first: a newer format may have keys this loader does not know, and "unknown
+  // key" would hide the real problem.
+  const YamlNode version = root["format_version"];
+  Demonstration demo;
+  demo.format_version = version.AsInt();
+  if (demo.format_version != kFormatVersion) {
+    version.Fail("unknown format version " + std::to_string(demo.format_version) +
+                 " (this odil reads version " + std::to_string(kFormatVersion) + ")");
+  }
+  root.CheckKeys({"format_version", "task", "created_by", "servo_arm", "X_RB", "bottleneck_state",
+                  "cameras", "trajectory", "plan"});
+  demo.task = root["task"].AsString();
+  if (demo.task.empty()) root["task"].Fail("task name is empty");
+  demo.created_by = root.StringOr("created_by", "");
+  demo.servo_arm = ReadArm(root["servo_arm"]);
+  demo.X_RB = ReadPose(root["X_RB"]);
+  demo.bottleneck_state = ReadJointState(root["bottleneck_state"]);
+
+  const YamlNode cameras = root["cameras"];
+  RequireMap(cameras);
+  cameras.CheckKeys({"global", "wrist"});
+  demo.global = ReadView(cameras["global"], "global", dir);
+  demo.wrist = ReadView(cameras["wrist"], "wrist", dir);
+
+  demo.trajectory = ReadTrajectoryCsv(ReadFileName(root["trajectory"], dir));
+  const YamlNode plan = root["plan"];
+  demo.plan = ReadPlan(plan);
+  if (demo.plan.servo_arm != demo.servo_arm) {
+    plan["servo_arm"].Fail(std::string(robot::ToString(demo.plan.servo_arm)) +
+                           " differs from the demo's servo_arm " + robot::ToString(demo.servo_arm));
+  }
+  return demo;
+}
+
+}  // namespace odil::demo
