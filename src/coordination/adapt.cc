@@ -1,0 +1,779 @@
+#include "odil/coordination/adapt.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+#include <utility>
+
+#include "odil/coordination/arm_timeline.h"
+#include "odil/planning/totg.h"
+
+namespace odil::coordination {
+
+using geometry::Pose;
+using robot::Arm;
+using robot::ArmJoints;
+
+namespace {
+
+// Two demo times closer than this are the same instant (window ends that coincide with a
+// sample); far below any recording period, far above round-off of times like 0.1 * k.
+constexpr double kSameTimeS = 1e-9;
+// The current state may sit this far outside a joint limit (encoder round-off, a controller
+// that stops on the limit) before it counts as out of limits.
+constexpr double kCurrentLimitToleranceRad = 1e-6;
+// Replayed demo joints are recorded within the limits; this only absorbs file round-off.
+constexpr double kReplayLimitToleranceRad = 1e-9;
+// An approach shorter than this (max over joints) is no motion at all.
+constexpr double kNoMotionRad = 1e-12;
+
+constexpr Arm kArms[] = {Arm::kLeft, Arm::kRight};
+
+std::string ArmName(Arm arm) { return robot::ToString(arm); }
+
+std::string Describe(const Pose& X) {
+  std::ostringstream os;
+  const geometry::Vector6d x = geometry::ToTranslationAxisAngle(X);
+  os << "[" << x(0) << ", " << x(1) << ", " << x(2) << "] m, θu [" << x(3) << ", " << x(4) << ", "
+     << x(5) << "] rad";
+  return os.str();
+}
+
+// Demo joints of `arm` at time t, linear between samples (the demo is the piecewise-linear
+// trajectory through its samples, which is also how the robot interpolates it).
+ArmJoints DemoJointsAt(const JointTrajectory& demo, Arm arm, double t_s) {
+  const auto& t = demo.t_s;
+  const auto& q = demo.q_rad[robot::Index(arm)];
+  if (t_s <= t.front()) return q.front();
+  if (t_s >= t.back()) return q.back();
+  const size_t k = static_cast<size_t>(std::upper_bound(t.begin(), t.end(), t_s) - t.begin());
+  if (t_s - t[k - 1] < kSameTimeS) return q[k - 1];
+  const double alpha = (t_s - t[k - 1]) / (t[k] - t[k - 1]);
+  return q[k - 1] + alpha * (q[k] - q[k - 1]);
+}
+
+// Index of the last demo sample at or before t.
+size_t SampleAtOrBefore(const JointTrajectory& demo, double t_s) {
+  const auto& t = demo.t_s;
+  const size_t k =
+      static_cast<size_t>(std::upper_bound(t.begin(), t.end(), t_s + kSameTimeS) - t.begin());
+  return k == 0 ? 0 : k - 1;
+}
+
+// The demo times an act window is adapted at: its ends and every sample strictly inside, so
+// the adapted path keeps the demo's waypoint density and its velocity profile.
+std::vector<double> WindowTimes(const JointTrajectory& demo, double t_begin_s, double t_end_s) {
+  std::vector<double> times = {t_begin_s};
+  for (double t : demo.t_s) {
+    if (t > t_begin_s + kSameTimeS && t < t_end_s - kSameTimeS) times.push_back(t);
+  }
+  if (t_end_s > t_begin_s + kSameTimeS) times.push_back(t_end_s);
+  return times;
+}
+
+double MaxAbs(const ArmJoints& q) { return q.cwiseAbs().maxCoeff(); }
+
+// The acts of one arm inside a block, adapted as one continuous motion from the first act's
+// start to the last act's end (the demo between two of them is adapted the same way, since the
+// other arm acts meanwhile and the arm cannot stop to plan).
+struct ActSpan {
+  Arm arm = Arm::kRight;
+  double t_begin_s = 0.0;
+  double t_end_s = 0.0;
+  std::vector<int> primitives;
+  bool replay = false;  // Joint-space replay (after a rearrange) instead of Cartesian.
+};
+
+// Act windows that overlap in the demo, across both arms: they run simultaneously on the
+// output clock with their demo timing (uniformly scaled), starting after a barrier.
+struct ActBlock {
+  double t_begin_s = 0.0;
+  double t_end_s = 0.0;
+  std::vector<ActSpan> spans;  // At most one per arm, sorted by start.
+};
+
+// One step of the schedule: a block of acts, or a stabilize / rearrange of one arm.
+struct Event {
+  double order_time_s = 0.0;
+  int priority = 0;  // At the same time: planned primitives (0) before blocks of acts (1).
+  int block = -1;    // >= 0: a block; otherwise (arm, primitive).
+  Arm arm = Arm::kRight;
+  int primitive = -1;
+  std::string note;
+};
+
+class Adapter {
+ public:
+  Adapter(const TaskPlan& plan, const JointTrajectory& demo, const Pose& dX_RO,
+          const robot::JointState& current, const AdaptContext& context,
+          const AdaptOptions& options)
+      : plan_(plan),
+        demo_(demo),
+        dX_RO_(dX_RO),
+        current_(current),
+        context_(context),
+        options_(options) {}
+
+  AdaptResult Run();
+
+ private:
+  bool ValidateInput();
+  bool BuildSchedule(std::vector<ActBlock>* blocks, std::vector<Event>* events);
+  bool RunPlannedPrimitive(Arm arm, int index, const std::string& note);
+  bool RunBlock(const ActBlock& block);
+  bool AdaptSpan(const ActSpan& span, std::vector<TimedJoints>* waypoints);
+  bool AdaptCartesian(const ActSpan& span, const std::vector<double>& times,
+                      std::vector<TimedJoints>* waypoints);
+  bool AdaptReplay(const ActSpan& span, const std::vector<double>& times,
+                   std::vector<TimedJoints>* waypoints);
+  bool MoveLinear(Arm arm, const Pose& X_RE_goal, double demo_t_s, const std::string& what);
+  bool MovePlannedToPose(Arm arm, const Pose& X_RE_goal, double demo_t_s, const std::string& what);
+  bool MovePlannedToJoints(Arm arm, const ArmJoints& q_goal, double demo_t_s,
+                           const std::string& what);
+  void ReplayGripper(const ActSpan& span, double t0_s, double block_begin_s, double scale);
+  double ActTimeScale(const ActBlock& block,
+                      const std::vector<std::vector<TimedJoints>>& adapted) const;
+  void Sync();
+  void AddPhase(Phase phase);
+  void Finish();
+  bool Fail(AdaptStatus status, Arm arm, double demo_t_s, const Pose& X_RE,
+            const std::string& message);
+
+  ArmTimeline& timeline(Arm arm) { return timelines_[robot::Index(arm)]; }
+  const kinematics::ArmModel& model(Arm arm) const { return context_.arm_model(arm); }
+  bool CartesianMode() const {
+    return plan_.paradigm == Paradigm::kActAct || plan_.paradigm == Paradigm::kStabilizeAct;
+  }
+
+  const TaskPlan& plan_;
+  const JointTrajectory& demo_;
+  const Pose dX_RO_;
+  const robot::JointState& current_;
+  const AdaptContext& context_;
+  const AdaptOptions& options_;
+
+  std::vector<ArmTimeline> timelines_;
+  std::array<int, robot::kNumArms> open_hold_{-1, -1};  // Phase index of a stabilize's hold.
+  AdaptResult result_;
+};
+
+bool Adapter::Fail(AdaptStatus status, Arm arm, double demo_t_s, const Pose& X_RE,
+                   const std::string& message) {
+  result_.status = status;
+  result_.failed_arm = arm;
+  result_.failed_demo_time_s = demo_t_s;
+  result_.failed_X_RE = X_RE;
+  result_.message = message;
+  return false;
+}
+
+bool Adapter::ValidateInput() {
+  const Arm none = plan_.servo_arm;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  try {
+    options_.Validate();
+    plan_.Validate();
+    demo_.Validate();
+  } catch (const std::invalid_argument& e) {
+    return Fail(AdaptStatus::kInvalidInput, none, nan, Pose(), e.what());
+  }
+  for (Arm arm : kArms) {
+    for (const Primitive& p : plan_.primitives[robot::Index(arm)]) {
+      if (p.t_end_s > demo_.duration_s() + kSameTimeS) {
+        std::ostringstream os;
+        os << ArmName(arm) << " arm " << ToString(p.kind) << " window ends at " << p.t_end_s
+           << " s, after the demo's end at " << demo_.duration_s() << " s";
+        return Fail(AdaptStatus::kInvalidInput, arm, p.t_end_s, Pose(), os.str());
+      }
+    }
+  }
+  if (!dX_RO_.translation().allFinite() || !dX_RO_.rotation().coeffs().allFinite()) {
+    return Fail(AdaptStatus::kInvalidInput, none, nan, Pose(), "dX_RO is not finite");
+  }
+  for (Arm arm : kArms) {
+    const ArmJoints& q = current_.q(arm);
+    const double opening = current_.gripper_opening_m[robot::Index(arm)];
+    if (!q.allFinite() || !std::isfinite(opening) || opening < 0.0) {
+      return Fail(AdaptStatus::kInvalidInput, arm, nan, Pose(),
+                  "current state of the " + ArmName(arm) +
+                      " arm has a non-finite joint or a negative / non-finite gripper opening");
+    }
+    if (!model(arm).WithinLimits(q, kCurrentLimitToleranceRad)) {
+      return Fail(AdaptStatus::kJointLimit, arm, nan, model(arm).TcpPose(q),
+                  "current configuration of the " + ArmName(arm) + " arm is outside its limits");
+    }
+  }
+  return true;
+}
+
+// Blocks: acts sorted by start, merged while they overlap an open block (touching windows are
+// sequential). Events: blocks and planned primitives in demo order; a planned primitive that
+// starts inside a block runs before it (its result, a stabilized or rearranged object, is what
+// the acts need) unless its arm acts in that block before it, in which case it runs after.
+bool Adapter::BuildSchedule(std::vector<ActBlock>* blocks, std::vector<Event>* events) {
+  struct ActRef {
+    Arm arm;
+    int index;
+    double t_begin_s, t_end_s;
+  };
+  std::vector<ActRef> acts;
+  for (Arm arm : kArms) {
+    const auto& primitives = plan_.primitives[robot::Index(arm)];
+    for (int i = 0; i < static_cast<int>(primitives.size()); ++i) {
+      if (primitives[i].kind == PrimitiveKind::kAct) {
+        acts.push_back({arm, i, primitives[i].t_begin_s, primitives[i].t_end_s});
+      }
+    }
+  }
+  std::stable_sort(acts.begin(), acts.end(),
+                   [](const ActRef& a, const ActRef& b) { return a.t_begin_s < b.t_begin_s; });
+  // The first rearrange's end: acts after it replay joints in Rearrange-Act / -Rearrange.
+  double first_rearrange_end_s = std::numeric_limits<double>::infinity();
+  for (const auto& arm_primitives : plan_.primitives) {
+    for (const Primitive& p : arm_primitives) {
+      if (p.kind == PrimitiveKind::kRearrange) {
+        first_rearrange_end_s = std::min(first_rearrange_end_s, p.t_end_s);
+      }
+    }
+  }
+  for (const ActRef& act : acts) {
+    if (blocks->empty() || act.t_begin_s >= blocks->back().t_end_s - kSameTimeS) {
+      blocks->push_back({act.t_begin_s, act.t_end_s, {}});
+    }
+    ActBlock& block = blocks->back();
+    block.t_end_s = std::max(block.t_end_s, act.t_end_s);
+    auto span = std::find_if(block.spans.begin(), block.spans.end(),
+                             [&](const ActSpan& s) { return s.arm == act.arm; });
+    if (span == block.spans.end()) {
+      ActSpan fresh;
+      fresh.arm = act.arm;
+      fresh.t_begin_s = act.t_begin_s;
+      fresh.t_end_s = act.t_end_s;
+      fresh.replay = !CartesianMode() && act.t_begin_s >= first_rearrange_end_s - kSameTimeS;
+      block.spans.push_back(fresh);
+      span = block.spans.end() - 1;
+    }
+    span->t_end_s = std::max(span->t_end_s, act.t_end_s);
+    span->primitives.push_back(act.index);
+  }
+  for (int b = 0; b < static_cast<int>(blocks->size()); ++b) {
+    events->push_back({(*blocks)[b].t_begin_s, 1, b, Arm::kRight, -1, ""});
+  }
+  for (Arm arm : kArms) {
+    const auto& primitives = plan_.primitives[robot::Index(arm)];
+    for (int i = 0; i < static_cast<int>(primitives.size()); ++i) {
+      const Primitive& p = primitives[i];
+      if (p.kind == PrimitiveKind::kAct) continue;
+      Event event{p.t_begin_s, 0, -1, arm, i, ""};
+      for (const ActBlock& block : *blocks) {
+        if (!(p.t_begin_s > block.t_begin_s + kSameTimeS &&
+              p.t_begin_s < block.t_end_s - kSameTimeS)) {
+          continue;
+        }
+        const auto own = std::find_if(block.spans.begin(), block.spans.end(),
+                                      [&](const ActSpan& s) { return s.arm == arm; });
+        if (own != block.spans.end() && p.t_begin_s < own->t_end_s) {
+          std::ostringstream os;
+          os << ArmName(arm) << " arm " << ToString(p.kind) << " at " << p.t_begin_s
+             << " s falls between two of its acts that overlap the other arm's act: the arm "
+                "cannot stop to plan while the other acts";
+          return Fail(AdaptStatus::kInvalidInput, arm, p.t_begin_s, Pose(), os.str());
+        }
+        std::ostringstream os;
+        if (own == block.spans.end()) {
+          event.order_time_s = block.t_begin_s;
+          os << "run before the acts of [" << block.t_begin_s << ", " << block.t_end_s
+             << "] s that it overlaps in the demo";
+        } else {
+          event.order_time_s = block.t_end_s;
+          os << "run after the acts of [" << block.t_begin_s << ", " << block.t_end_s
+             << "] s that it overlaps in the demo";
+        }
+        event.note = os.str();
+      }
+      events->push_back(event);
+    }
+  }
+  std::stable_sort(events->begin(), events->end(), [](const Event& a, const Event& b) {
+    if (a.order_time_s != b.order_time_s) return a.order_time_s < b.order_time_s;
+    return a.priority < b.priority;
+  });
+  return true;
+}
+
+AdaptResult Adapter::Run() {
+  if (!ValidateInput()) return std::move(result_);
+  for (Arm arm : kArms) {
+    const int a = robot::Index(arm);
+    // The demo starts at the bottleneck, where the test scene corresponds to it: its first
+    // grip force is the one to keep until a primitive commands another.
+    timelines_.emplace_back(current_.q(arm), current_.gripper_opening_m[a],
+                            demo_.gripper_force_n[a].front());
+  }
+  std::vector<ActBlock> blocks;
+  std::vector<Event> events;
+  if (!BuildSchedule(&blocks, &events)) return std::move(result_);
+  for (const Event& event : events) {
+    const bool ok = event.block >= 0 ? RunBlock(blocks[event.block])
+                                     : RunPlannedPrimitive(event.arm, event.primitive, event.note);
+    if (!ok) {
+      result_.phases.clear();
+      result_.act_waypoints = {};
+      return std::move(result_);
+    }
+  }
+  Finish();
+  result_.status = AdaptStatus::kSuccess;
+  result_.message.clear();
+  return std::move(result_);
+}
+
+// Phase barrier: both arms continue from the same instant; the one that finished first holds.
+void Adapter::Sync() {
+  const double t = std::max(timelines_[0].end_time_s(), timelines_[1].end_time_s());
+  for (ArmTimeline& timeline : timelines_) timeline.HoldUntil(t);
+}
+
+void Adapter::AddPhase(Phase phase) {
+  // Phases are added when they end, so the arm's timeline ends where the phase does.
+  phase.q_end_rad = timeline(phase.arm).end_q();
+  int& hold = open_hold_[robot::Index(phase.arm)];
+  if (hold >= 0) {
+    result_.phases[hold].t_end_s = phase.t_begin_s;
+    hold = -1;
+  }
+  result_.phases.push_back(std::move(phase));
+}
+
+// Stabilize / rearrange: the key poses in order, each reached by a planned or straight-line
+// motion and followed by its gripper command and dwell, while the other arm holds still (the
+// planner treats it as a static obstacle, so planned motions of the two arms never overlap).
+bool Adapter::RunPlannedPrimitive(Arm arm, int index, const std::string& note) {
+  Sync();
+  const Primitive& p = plan_.primitives[robot::Index(arm)][index];
+  ArmTimeline& line = timeline(arm);
+  for (size_t k = 0; k < p.key_poses.size(); ++k) {
+    const KeyPose& key = p.key_poses[k];
+    const Pose X_RE_goal = KeyPoseTarget(key, dX_RO_);
+    std::ostringstream what;
+    what << ToString(p.kind) << (p.object.empty() ? "" : " " + p.object) << " (primitive " << index
+         << "), key pose " << k << " ("
+         << (key.frame == KeyPoseFrame::kObject ? "object frame, moved by dX_RO"
+                                                : "robot frame, as demonstrated")
+         << ")";
+    const double t_begin = line.end_time_s();
+    const bool moved = key.linear ? MoveLinear(arm, X_RE_goal, p.t_begin_s, what.str())
+                                  : MovePlannedToPose(arm, X_RE_goal, p.t_begin_s, what.str());
+    if (!moved) return false;
+    Phase motion{arm,         p.kind,
+                 index,       key.linear ? PhaseKind::kLinear : PhaseKind::kPlanned,
+                 t_begin,     line.end_time_s(),
+                 p.t_begin_s, p.t_end_s,
+                 1.0,         what.str() + (note.empty() ? "" : "; " + note)};
+    AddPhase(motion);
+    const double t_grip = line.end_time_s();
+    line.CommandGripper(t_grip, key.gripper_opening_m, key.gripper_force_n);
+    line.HoldUntil(t_grip + key.dwell_s);
+    std::ostringstream grip;
+    grip << "gripper to " << key.gripper_opening_m << " m, " << key.gripper_force_n << " N, dwell "
+         << key.dwell_s << " s";
+    AddPhase({arm, p.kind, index, PhaseKind::kGripper, t_grip, line.end_time_s(), p.t_begin_s,
+              p.t_end_s, 1.0, grip.str()});
+  }
+  if (p.kind == PrimitiveKind::kStabilize) {
+    // Held until the arm's next phase (or the end): through the other arm's acts.
+    AddPhase({arm, p.kind, index, PhaseKind::kHold, line.end_time_s(), line.end_time_s(),
+              p.t_begin_s, p.t_end_s, 1.0, "stabilize: hold still"});
+    open_hold_[robot::Index(arm)] = static_cast<int>(result_.phases.size()) - 1;
+  }
+  Sync();
+  return true;
+}
+
+bool Adapter::MovePlannedToPose(Arm arm, const Pose& X_RE_goal, double demo_t_s,
+                                const std::string& what) {
+  const ArmJoints& q_other = timeline(robot::Other(arm)).end_q();
+  const planning::PlanResult plan = context_.planner().PlanToPose(
+      arm, timeline(arm).end_q(), X_RE_goal, q_other, options_.planner);
+  if (!plan.ok()) {
+    return Fail(AdaptStatus::kPlanningFailed, arm, demo_t_s, X_RE_goal,
+                ArmName(arm) + " arm " + what + " at " + Describe(X_RE_goal) + ": " +
+                    planning::ToString(plan.status) + ": " + plan.message);
+  }
+  timeline(arm).AppendTrajectory(*plan.trajectory);
+  return true;
+}
+
+bool Adapter::MovePlannedToJoints(Arm arm, const ArmJoints& q_goal, double demo_t_s,
+                                  const std::string& what) {
+  const ArmJoints& q_other = timeline(robot::Other(arm)).end_q();
+  const planning::PlanResult plan = context_.planner().PlanToConfiguration(
+      arm, timeline(arm).end_q(), q_goal, q_other, options_.planner);
+  if (!plan.ok()) {
+    const Pose X_RE_goal = model(arm).TcpPose(q_goal);
+    return Fail(AdaptStatus::kPlanningFailed, arm, demo_t_s, X_RE_goal,
+                ArmName(arm) + " arm " + what + " at " + Describe(X_RE_goal) + ": " +
+                    planning::ToString(plan.status) + ": " + plan.message);
+  }
+  timeline(arm).AppendTrajectory(*plan.trajectory);
+  return true;
+}
+
+// A straight Cartesian line (linear in translation, slerp in rotation) from the arm's TCP to
+// the goal, IK waypoint to waypoint seeded from the previous one, timed by TOTG.
+bool Adapter::MoveLinear(Arm arm, const Pose& X_RE_goal, double demo_t_s, const std::string& what) {
+  const kinematics::ArmModel& arm_model = model(arm);
+  const ArmJoints q_start = timeline(arm).end_q();
+  const Pose X_RE_start = arm_model.TcpPose(q_start);
+  const double steps_for_translation =
+      geometry::TranslationDistance(X_RE_start, X_RE_goal) / options_.linear_step_m;
+  const double steps_for_rotation =
+      geometry::RotationDistance(X_RE_start, X_RE_goal) / options_.linear_step_rad;
+  const int steps =
+      std::max(1, static_cast<int>(std::ceil(std::max(steps_for_translation, steps_for_rotation))));
+  std::vector<Eigen::VectorXd> waypoints = {q_start};
+  ArmJoints q_previous = q_start;
+  for (int i = 1; i <= steps; ++i) {
+    const Pose X_RE = geometry::Interpolate(X_RE_start, X_RE_goal, static_cast<double>(i) / steps);
+    const kinematics::IkResult ik = context_.ik(arm).Solve(X_RE, q_previous, options_.ik);
+    if (!ik.ok()) {
+      return Fail(AdaptStatus::kIkFailed, arm, demo_t_s, X_RE,
+                  ArmName(arm) + " arm " + what + ": straight line, step " + std::to_string(i) +
+                      "/" + std::to_string(steps) + " at " + Describe(X_RE) + ": IK " +
+                      kinematics::ToString(ik.status) + ": " + ik.message);
+    }
+    if (MaxAbs(ik.q - q_previous) > options_.max_joint_step_rad) {
+      std::ostringstream os;
+      os << ArmName(arm) << " arm " << what << ": straight line, step " << i << "/" << steps
+         << " needs a joint step of " << MaxAbs(ik.q - q_previous) << " rad (bound "
+         << options_.max_joint_step_rad << " rad): the line leaves the IK branch";
+      return Fail(AdaptStatus::kBranchJump, arm, demo_t_s, X_RE, os.str());
+    }
+    waypoints.push_back(ik.q);
+    q_previous = ik.q;
+  }
+  const planning::TotgResult timed = planning::ComputeTimeOptimalTrajectory(
+      waypoints, options_.planner.velocity_scale * arm_model.max_velocity(),
+      options_.planner.acceleration_scale * arm_model.max_acceleration(), options_.planner.totg);
+  if (!timed.ok()) {
+    return Fail(AdaptStatus::kTimeParametrizationFailed, arm, demo_t_s, X_RE_goal,
+                ArmName(arm) + " arm " + what + ": TOTG: " + timed.message);
+  }
+  timeline(arm).AppendTrajectory(*timed.trajectory);
+  return true;
+}
+
+bool Adapter::AdaptSpan(const ActSpan& span, std::vector<TimedJoints>* waypoints) {
+  const std::vector<double> times = WindowTimes(demo_, span.t_begin_s, span.t_end_s);
+  return span.replay ? AdaptReplay(span, times, waypoints) : AdaptCartesian(span, times, waypoints);
+}
+
+// Cartesian act (Act-Act, Stabilize-Act): X_RE'(t) = dX_RO * FK(q_demo(t)) at the demo's
+// times, IK seeded from the previous solution moved by the demo's own joint step. On the same
+// branch this follows the demo's redundancy resolution (the elbow moves as demonstrated), and
+// for dX_RO = I the seed is already the demo's configuration, so the demo is reproduced.
+bool Adapter::AdaptCartesian(const ActSpan& span, const std::vector<double>& times,
+                             std::vector<TimedJoints>* waypoints) {
+  const Arm arm = span.arm;
+  const kinematics::IkSolver& ik = context_.ik(arm);
+  const ArmJoints q_now = timeline(arm).end_q();
+  ArmJoints q_demo_previous = DemoJointsAt(demo_, arm, times.front());
+  ArmJoints q_previous = q_now;
+  for (size_t i = 0; i < times.size(); ++i) {
+    const ArmJoints q_demo = DemoJointsAt(demo_, arm, times[i]);
+    const Pose X_RE = dX_RO_ * model(arm).TcpPose(q_demo);  // Eq. 1 applied to the EE path.
+    std::vector<ArmJoints> seeds;
+    if (i == 0) {
+      // At the first pose already (the servo arm at the test bottleneck): keep the arm's
+      // branch. Elsewhere the demo's configuration is the natural branch; try both.
+      const Pose X_RE_now = model(arm).TcpPose(q_now);
+      const bool at_start =
+          geometry::TranslationDistance(X_RE_now, X_RE) < options_.at_pose_tolerance_m &&
+          geometry::RotationDistance(X_RE_now, X_RE) < options_.at_pose_tolerance_rad;
+      seeds =
+          at_start ? std::vector<ArmJoints>{q_now, q_demo} : std::vector<ArmJoints>{q_demo, q_now};
+    } else {
+      seeds = {q_previous + (q_demo - q_demo_previous)};
+    }
+    kinematics::IkResult solution;
+    for (const ArmJoints& seed : seeds) {
+      solution = ik.Solve(X_RE, seed, options_.ik);
+      if (solution.ok()) break;
+    }
+    std::ostringstream where;
+    where << ArmName(arm) << " arm act at demo t = " << times[i] << " s, X_RE' = dX_RO X_RE at "
+          << Describe(X_RE);
+    if (!solution.ok()) {
+      return Fail(
+          AdaptStatus::kIkFailed, arm, times[i], X_RE,
+          where.str() + ": IK " + kinematics::ToString(solution.status) + ": " + solution.message);
+    }
+    if (i > 0) {
+      const double step = MaxAbs(solution.q - q_previous);
+      const double bound = options_.max_joint_step_rad +
+                           options_.branch_step_ratio * MaxAbs(q_demo - q_demo_previous);
+      if (step > bound) {
+        std::ostringstream os;
+        os << where.str() << ": the IK solution is " << step
+           << " rad (max over joints) from the previous waypoint, bound " << bound
+           << " rad: refusing a branch jump";
+        return Fail(AdaptStatus::kBranchJump, arm, times[i], X_RE, os.str());
+      }
+    }
+    waypoints->push_back({0.0, times[i], solution.q});
+    q_previous = solution.q;
+    q_demo_previous = q_demo;
+  }
+  return true;
+}
+
+// Joint-space replay (Rearrange-Act, Rearrange-Rearrange): the object is back at its demo
+// pose, so the demo's joints are the motion, untransformed (paper Section III-A).
+bool Adapter::AdaptReplay(const ActSpan& span, const std::vector<double>& times,
+                          std::vector<TimedJoints>* waypoints) {
+  const Arm arm = span.arm;
+  for (double t : times) {
+    const ArmJoints q = DemoJointsAt(demo_, arm, t);
+    if (!model(arm).WithinLimits(q, kReplayLimitToleranceRad)) {
+      std::ostringstream os;
+      os << ArmName(arm) << " arm joint replay at demo t = " << t
+         << " s: the demo configuration is outside the joint limits";
+      return Fail(AdaptStatus::kJointLimit, arm, t, model(arm).TcpPose(q), os.str());
+    }
+    waypoints->push_back({0.0, t, q});
+  }
+  return true;
+}
+
+// Output seconds per demo second for a block: 1 if every adapted act keeps within
+// act_velocity_scale of the joint velocity limits at the demo's timing, else the factor that
+// brings the fastest joint step down to it (the same for both arms: relative timing is kept).
+double Adapter::ActTimeScale(const ActBlock& block,
+                             const std::vector<std::vector<TimedJoints>>& adapted) const {
+  double scale = 1.0;
+  for (size_t s = 0; s < block.spans.size(); ++s) {
+    const ArmJoints v_max = options_.act_velocity_scale * model(block.spans[s].arm).max_velocity();
+    const std::vector<TimedJoints>& w = adapted[s];
+    for (size_t i = 1; i < w.size(); ++i) {
+      const double dt_demo = w[i].demo_t_s - w[i - 1].demo_t_s;
+      const double ratio =
+          ((w[i].q_rad - w[i - 1].q_rad).cwiseAbs().array() / (v_max.array() * dt_demo)).maxCoeff();
+      scale = std::max(scale, ratio);
+    }
+  }
+  return scale;
+}
+
+bool Adapter::RunBlock(const ActBlock& block) {
+  Sync();
+  // 1. Adapt every span in demo time (IK or replay), from where each arm is now.
+  std::vector<std::vector<TimedJoints>> adapted(block.spans.size());
+  for (size_t s = 0; s < block.spans.size(); ++s) {
+    if (!AdaptSpan(block.spans[s], &adapted[s])) return false;
+  }
+  // 2. Approaches, one arm at a time (the planner holds the other still): each arm moves to
+  //    its first adapted configuration while the other waits.
+  for (size_t s = 0; s < block.spans.size(); ++s) {
+    const ActSpan& span = block.spans[s];
+    ArmTimeline& line = timeline(span.arm);
+    const ArmJoints& q_first = adapted[s].front().q_rad;
+    if (MaxAbs(q_first - line.end_q()) <= kNoMotionRad) continue;
+    Sync();
+    const double t_begin = line.end_time_s();
+    std::ostringstream what;
+    what << "approach to the " << (span.replay ? "replayed" : "adapted")
+         << " act at demo t = " << span.t_begin_s << " s";
+    if (!MovePlannedToJoints(span.arm, q_first, span.t_begin_s, what.str())) return false;
+    AddPhase({span.arm, PrimitiveKind::kAct, span.primitives.front(), PhaseKind::kPlanned, t_begin,
+              line.end_time_s(), span.t_begin_s, span.t_begin_s, 1.0, what.str()});
+  }
+  // 3. Barrier, then every span on one clock: t = t0 + scale (t_demo - block start).
+  Sync();
+  const double t0 = timelines_[0].end_time_s();
+  const double scale = ActTimeScale(block, adapted);
+  for (size_t s = 0; s < block.spans.size(); ++s) {
+    const ActSpan& span = block.spans[s];
+    std::vector<TimedJoints>& w = adapted[s];
+    std::vector<double> t_out;
+    std::vector<ArmJoints> q_out;
+    for (TimedJoints& waypoint : w) {
+      waypoint.t_s = t0 + scale * (waypoint.demo_t_s - block.t_begin_s);
+      t_out.push_back(waypoint.t_s);
+      q_out.push_back(waypoint.q_rad);
+    }
+    ArmTimeline& line = timeline(span.arm);
+    line.AppendWaypoints(t_out, q_out);
+    ReplayGripper(span, t0, block.t_begin_s, scale);
+    std::ostringstream what;
+    what << (span.replay ? "joint-space replay" : "Cartesian act (dX_RO X_RE, IK)") << " of demo ["
+         << span.t_begin_s << ", " << span.t_end_s << "] s";
+    if (scale > 1.0) what << ", slowed down " << scale << "x for the velocity limits";
+    AddPhase({span.arm, PrimitiveKind::kAct, span.primitives.front(),
+              span.replay ? PhaseKind::kJointReplay : PhaseKind::kCartesianAct, t_out.front(),
+              t_out.back(), span.t_begin_s, span.t_end_s, scale, what.str()});
+    auto& all = result_.act_waypoints[robot::Index(span.arm)];
+    all.insert(all.end(), w.begin(), w.end());
+  }
+  Sync();
+  return true;
+}
+
+// The demo's gripper commands inside the span, at their (mapped) demo times.
+void Adapter::ReplayGripper(const ActSpan& span, double t0_s, double block_begin_s, double scale) {
+  const int a = robot::Index(span.arm);
+  ArmTimeline& line = timeline(span.arm);
+  const auto map = [&](double t_demo) { return t0_s + scale * (t_demo - block_begin_s); };
+  size_t k = SampleAtOrBefore(demo_, span.t_begin_s);
+  line.CommandGripper(map(span.t_begin_s), demo_.gripper_opening_m[a][k],
+                      demo_.gripper_force_n[a][k]);
+  for (++k; k < demo_.size() && demo_.t_s[k] <= span.t_end_s + kSameTimeS; ++k) {
+    line.CommandGripper(map(demo_.t_s[k]), demo_.gripper_opening_m[a][k],
+                        demo_.gripper_force_n[a][k]);
+  }
+}
+
+void Adapter::Finish() {
+  Sync();
+  const double duration = timelines_[0].end_time_s();
+  for (int& hold : open_hold_) {
+    if (hold >= 0) result_.phases[hold].t_end_s = duration;
+    hold = -1;
+  }
+  // 0, T, 2T, ... and the end exactly (a last gap below 1 ns is merged into it).
+  std::vector<double> times;
+  const double period = options_.sample_period_s;
+  for (long k = 0;; ++k) {
+    const double t = static_cast<double>(k) * period;
+    if (t >= duration - kSameTimeS) break;
+    times.push_back(t);
+  }
+  if (times.empty() || duration > times.back()) times.push_back(duration);
+  JointTrajectory& out = result_.trajectory;
+  out.t_s = times;
+  for (Arm arm : kArms) {
+    const int a = robot::Index(arm);
+    const ArmTimeline& line = timelines_[a];
+    for (double t : times) {
+      out.q_rad[a].push_back(line.Position(t));
+      out.gripper_opening_m[a].push_back(line.GripperOpening(t));
+      out.gripper_force_n[a].push_back(line.GripperForce(t));
+    }
+  }
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+
+AdaptContext::AdaptContext(const robot::RobotDescription& description,
+                           const planning::CollisionModelOptions& collision_options)
+    : collision_(std::make_unique<planning::CollisionModel>(description, collision_options)),
+      planner_(std::make_unique<planning::MotionPlanner>(collision_.get())) {
+  for (Arm arm : kArms) ik_.emplace_back(collision_->arm_model(arm));
+}
+
+const kinematics::ArmModel& AdaptContext::arm_model(Arm arm) const {
+  return collision_->arm_model(arm);
+}
+
+const kinematics::IkSolver& AdaptContext::ik(Arm arm) const { return ik_[robot::Index(arm)]; }
+
+kinematics::IkOptions DefaultTrackingIkOptions() {
+  kinematics::IkOptions ik;
+  ik.position_tolerance_m = 1e-7;
+  ik.rotation_tolerance_rad = 1e-7;
+  ik.budget_clock = kinematics::IkBudgetClock::kThreadCpu;
+  ik.max_restarts = 5;
+  return ik;
+}
+
+void AdaptOptions::Validate() const {
+  auto require = [](bool ok, const std::string& what) {
+    if (!ok) throw std::invalid_argument("coordination::AdaptOptions: " + what);
+  };
+  require(std::isfinite(sample_period_s) && sample_period_s > 0.0 && sample_period_s <= 1.0,
+          "sample_period_s must be within (0, 1] s");
+  require(std::isfinite(branch_step_ratio) && branch_step_ratio >= 1.0,
+          "branch_step_ratio must be finite and >= 1 (an adapted step may match the demo's)");
+  require(std::isfinite(max_joint_step_rad) && max_joint_step_rad > 0.0,
+          "max_joint_step_rad must be finite and > 0 rad");
+  require(std::isfinite(linear_step_m) && linear_step_m > 0.0,
+          "linear_step_m must be finite and > 0 m");
+  require(std::isfinite(linear_step_rad) && linear_step_rad > 0.0,
+          "linear_step_rad must be finite and > 0 rad");
+  require(
+      std::isfinite(act_velocity_scale) && act_velocity_scale > 0.0 && act_velocity_scale <= 1.0,
+      "act_velocity_scale must be within (0, 1]");
+  require(std::isfinite(at_pose_tolerance_m) && at_pose_tolerance_m >= 0.0,
+          "at_pose_tolerance_m must be finite and >= 0 m");
+  require(std::isfinite(at_pose_tolerance_rad) && at_pose_tolerance_rad >= 0.0,
+          "at_pose_tolerance_rad must be finite and >= 0 rad");
+  try {
+    ik.Validate();
+    planner.Validate();
+  } catch (const std::invalid_argument& e) {
+    require(false, std::string("ik / planner: ") + e.what());
+  }
+}
+
+const char* ToString(AdaptStatus status) {
+  switch (status) {
+    case AdaptStatus::kSuccess:
+      return "success";
+    case AdaptStatus::kInvalidInput:
+      return "invalid_input";
+    case AdaptStatus::kIkFailed:
+      return "ik_failed";
+    case AdaptStatus::kBranchJump:
+      return "branch_jump";
+    case AdaptStatus::kPlanningFailed:
+      return "planning_failed";
+    case AdaptStatus::kJointLimit:
+      return "joint_limit";
+    case AdaptStatus::kTimeParametrizationFailed:
+      return "time_parametrization_failed";
+  }
+  return "?";
+}
+
+const char* ToString(PhaseKind kind) {
+  switch (kind) {
+    case PhaseKind::kPlanned:
+      return "planned";
+    case PhaseKind::kLinear:
+      return "linear";
+    case PhaseKind::kCartesianAct:
+      return "cartesian_act";
+    case PhaseKind::kJointReplay:
+      return "joint_replay";
+    case PhaseKind::kGripper:
+      return "gripper";
+    case PhaseKind::kHold:
+      return "hold";
+  }
+  return "?";
+}
+
+Pose KeyPoseTarget(const KeyPose& key, const Pose& dX_RO) {
+  return key.frame == KeyPoseFrame::kObject ? dX_RO * key.X_RE : key.X_RE;
+}
+
+AdaptResult Adapt(const TaskPlan& plan, const JointTrajectory& demo, const Pose& dX_RO,
+                  const robot::JointState& current, const AdaptContext& context,
+                  const AdaptOptions& options) {
+  try {
+    return Adapter(plan, demo, dX_RO, current, context, options).Run();
+  } catch (const std::invalid_argument& e) {
+    // Inputs are validated up front; this keeps the "never throws" promise should a model
+    // still refuse a value (e.g. a non-finite joint produced from a degenerate demo).
+    AdaptResult result;
+    result.status = AdaptStatus::kInvalidInput;
+    result.message = e.what();
+    return result;
+  }
+}
+
+}  // namespace odil::coordination
