@@ -2,12 +2,31 @@
 
 #include <CLI/CLI.hpp>
 
+#include <unistd.h>
+
 #include <cstdio>
+#include <cstdlib>
 #include <exception>
 
 #include "commands.h"
 
+namespace {
+
+// Open3D's OpenMP threads busy-wait between parallel regions by default, which makes stage 1
+// 15-20x slower on a 2-core machine shared with the simulator (docs/stage1.md). libgomp reads
+// OMP_WAIT_POLICY when it is loaded, before main(), so the only way to set it for ourselves is
+// to re-execute with it set. A user's explicit setting is kept.
+void EnsurePassiveOpenMpWait(char** argv) {
+  if (std::getenv("OMP_WAIT_POLICY") != nullptr) return;
+  setenv("OMP_WAIT_POLICY", "PASSIVE", 1);
+  execv("/proc/self/exe", argv);
+  // execv only returns on failure (e.g. no /proc): run on with the busy-waiting default.
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
+  EnsurePassiveOpenMpWait(argv);
   CLI::App app{"odil: One-Shot Dual-Arm Imitation Learning (simulation and tools)", "odil"};
   app.set_version_flag("--version", std::string("odil ") + ODIL_VERSION);
   app.require_subcommand(1);

@@ -176,13 +176,22 @@ GeneratedModel GenerateWorldMjcf(const robot::RobotDescription& robot,
   AddMaterial(scene.table_material, "table", 0, assets, out);
   AddMaterial(scene.background_material, "background", 0, assets, out);
 
-  // Table: the top surface is z = 0 in R.
+  // Table: the top surface is z = 0 in R. The visible slab does not collide; a plane at its top
+  // surface does (group 3: collision only, not rendered). MuJoCo 2.2's box-box collider returns
+  // spurious contacts ~0.7 m deep between a small box and the large thin slab right after an
+  // object is placed (SetObjectPose), which launched it off the table; box-plane is exact. The
+  // plane is unbounded: an object pushed past the table's edge rests in the air at z = 0.
   const Pose& X_WR = robot.X_WR;
   world << "    <body name=\"table\" " << PoseAttrs(X_WR) << ">\n"
         << "      <geom name=\"table\" type=\"box\" size=\"" << Num(0.5 * scene.table_size.x())
         << " " << Num(0.5 * scene.table_size.y()) << " 0.02\" pos=\""
         << Num(scene.table_center.x()) << " " << Num(scene.table_center.y())
-        << " -0.02\" material=\"table\" friction=\"0.8 0.01 0.001\" " << kWorldContact << "/>\n"
+        << " -0.02\" material=\"table\" contype=\"0\" conaffinity=\"0\"/>\n"
+        << "      <geom name=\"table_top\" type=\"plane\" group=\"3\" size=\""
+        << Num(0.5 * scene.table_size.x()) << " " << Num(0.5 * scene.table_size.y())
+        << " 0.01\" pos=\"" << Num(scene.table_center.x()) << " "
+        << Num(scene.table_center.y()) << " 0\" friction=\"0.8 0.01 0.001\" " << kWorldContact
+        << "/>\n"
         << "    </body>\n";
   // Floor and a backdrop wall behind the workspace (seen by the global camera).
   world << "    <geom name=\"floor\" type=\"plane\" size=\"4 4 0.1\" pos=\"" << Vec(X_WR * Eigen::Vector3d(0, 0, -0.75))

@@ -294,6 +294,7 @@ void World::ResetArm(Arm arm, const ArmJoints& q_rad) {
   s.start = s.goal = q;
   s.reference_velocity.setZero();
   s.segment_start_s = data_->time;
+  ForgetSolverWarmstart();
   mj_forward(model_, data_);
 }
 
@@ -370,7 +371,16 @@ void World::SetObjectPose(const std::string& object_name, const Pose& X_RO) {
   for (int i = 0; i < 3; ++i) data_->qpos[qadr + i] = X_WO.translation()[i];
   QuatToMujoco(X_WO.rotation(), data_->qpos + qadr + 3);
   for (int i = 0; i < 6; ++i) data_->qvel[vadr + i] = 0.0;
+  ForgetSolverWarmstart();
   mj_forward(model_, data_);
+}
+
+void World::ForgetSolverWarmstart() {
+  // The constraint solver starts from the previous step's accelerations. After a teleport they
+  // belong to other contacts; with elliptic cones and impratio 10 that stale start can leave a
+  // resting object with metres per second of velocity after one step (seen: a box teleported
+  // to its own pose flew off the table). Start the next solve from scratch.
+  mju_zero(data_->qacc_warmstart, model_->nv);
 }
 
 cv::Mat World::RenderOverview(int width, int height) {

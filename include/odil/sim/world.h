@@ -131,6 +131,7 @@ class World {
  private:
   void Step();
   void ComputeControls();
+  void ForgetSolverWarmstart();
   int BodyId(const std::string& name) const;
 
   struct CameraSlot {

@@ -1,0 +1,261 @@
+#pragma once
+// The three-stage visual servo (3-VS, paper Sections III-B to III-E) as a state machine that
+// runs once per control period (10 Hz in the paper) on what a real robot provides: joint states,
+// RGB-D frames of the global (eye-to-hand) and wrist (eye-in-hand) cameras, their *calibrated*
+// extrinsics, and the demonstration's bottleneck images, masks and X_RB. Never ground truth.
+//
+//   stage 1  prior X̂_RBt from the global camera (segmentation + FGR/ICP, Eq. 2); decoupled
+//            proportional control on e = x^E - x̂^B'. Meanwhile the wrist camera is tried every
+//            step; leave when its confident matches exceed a threshold and the moving spread of
+//            its bottleneck estimates (Eq. 3) is small.
+//   stage 2  UKF fusing the prior with sequential wrist estimates (Eq. 3); the same law on the
+//            posterior; leave when the posterior relative pose δ̄T^Cw_O stays small.
+//   stage 3  2.5-D visual servoing on the homography task function (Eq. 4), v = -λ L̂⁻¹ e,
+//            converted from the camera to the TCP through the calibrated hand-eye; bi-directional
+//            filtering near convergence; converged when e stays below thresholds.
+//
+// Robustness (Section IV-B): stage 1 is re-run when the wrist camera does not find the object
+// after reaching the prior; the global camera is re-checked at a low rate and a moved object
+// sends the servo back to stage 1; when matches vanish (occlusion) the arm holds still and the
+// servo falls back a stage if they do not return; a timeout fails with a reason.
+//
+// Every gain and threshold is in ThreeStageServoOptions (docs/servo.md gives the reasons).
+
+#include <deque>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "odil/camera/rgbd_frame.h"
+#include "odil/estimation/bottleneck_ukf.h"
+#include "odil/geometry/pose.h"
+#include "odil/kinematics/arm_model.h"
+#include "odil/kinematics/differential_ik.h"
+#include "odil/perception/global_registration.h"
+#include "odil/perception/homography_estimator.h"
+#include "odil/perception/segmenter.h"
+#include "odil/perception/wrist_pose_estimator.h"
+#include "odil/robot/types.h"
+#include "odil/servo/two_half_d_law.h"
+
+namespace odil::servo {
+
+enum class Stage { kStage1, kStage2, kStage3, kConverged, kFailed };
+const char* ToString(Stage stage);
+
+/// What the controller knows from the demonstration (all of it recorded, none ground truth).
+struct BottleneckViews {
+  robot::Arm servo_arm = robot::Arm::kRight;
+  geometry::Pose X_RB;  ///< The demo bottleneck: the servo arm's TCP pose at capture (FK).
+  camera::RgbdFrame global_frame;
+  cv::Mat global_mask;
+  geometry::Pose X_RCg;  ///< Calibrated global camera pose in R at demo time.
+  camera::RgbdFrame wrist_frame;
+  cv::Mat wrist_mask;
+  geometry::Pose X_ECw;  ///< Calibrated hand-eye of the wrist camera at demo time.
+};
+
+struct ThreeStageServoOptions {
+  /// 4-DoF (x, y, z, yaw about R's z; the tilt of the TCP is held at the demo bottleneck's, which
+  /// is what a yawed object implies) or full 6-DoF control and estimation.
+  bool six_dof = false;
+  double control_period_s = 0.1;  ///< The paper's 10 Hz.
+
+  // --- Stage 1/2 law: V = -[λ_t (t_E - t_B); λ_r θu(R_E R_Bᵀ)] (decoupled proportional) ---
+  double gain_translation_per_s = 0.8;
+  double gain_rotation_per_s = 0.8;
+  double max_speed_m_s = 0.12;     ///< TCP speed limit (per-step step size = this · period).
+  double max_angular_rad_s = 0.6;  ///< TCP angular speed limit.
+
+  // --- Stage 1 ---
+  /// A refused segmentation/registration (GlobalRegistrationOptions' thresholds) is retried on
+  /// the next frame; after this many refusals in a row the servo fails ("object not visible").
+  int max_global_failures = 5;
+  /// Stage 1 re-runs (fresh prior) when the wrist camera has not found the object at the prior.
+  int max_stage1_reruns = 2;
+  /// The prior is "reached" when the TCP is this close to it; if the wrist camera has not found
+  /// the object by then (after stage1_settle_steps more), stage 1 is re-run.
+  double prior_reached_m = 0.01;
+  double prior_reached_rad = 0.05;
+  int stage1_settle_steps = 10;
+  /// Stage 1 -> 2: at least this many wrist inliers in each of the last `stability_window`
+  /// estimates, whose bottleneck estimates (Eq. 3) spread by at most these (std about their mean).
+  int stage2_min_inliers = 25;
+  int stability_window = 4;
+  double stage2_max_spread_m = 0.006;
+  double stage2_max_spread_rad = 0.035;
+
+  // --- Stage 2 (UKF) ---
+  estimation::BottleneckUkfOptions ukf;
+  /// Prior covariance of the global estimate (std per axis, [m m m rad rad rad]). Stage 1 in
+  /// simulation errs by up to ~4 mm / 1.3° plus the global camera's calibration error (10 mm /
+  /// 2° by default): 2 cm / 4° covers both at ~2σ.
+  geometry::Vector6d prior_std = (geometry::Vector6d() << 0.02, 0.02, 0.02, 0.07, 0.07, 0.07)
+                                     .finished();
+  /// Wrist measurement covariance: the estimator's (match statistics) scaled by this, floored.
+  double wrist_covariance_scale = 4.0;
+  double wrist_min_std_m = 0.002;
+  double wrist_min_std_rad = 0.005;
+  /// Stage 2 -> 3: the posterior relative pose δ̄ (current wrist camera vs its bottleneck pose),
+  /// its std and the last innovation within these (BottleneckUkf::CheckRelativePose) for
+  /// stage3_window consecutive steps.
+  estimation::RelativePoseThresholds stage3_entry;
+  int stage3_window = 3;
+  /// Stage 2: this many gate rejections in a row mean the prior and the (stable) wrist camera
+  /// disagree; the filter restarts from the wrist estimate (the global prior was wrong).
+  int max_consecutive_rejections = 5;
+
+  // --- Stage 3 (2.5-D) ---
+  /// Gain, saturation and the convergence thresholds on e (|ρm - m*| < 0.002 normalized, i.e.
+  /// 0.5 mm at Z* = 25 cm, and |θu| < 0.2°), which must hold for converge_window steps.
+  TwoHalfDLawOptions law;
+  // Bi-directional filtering (bottleneck mask applied to the live image) starts once e is
+  // below homography.bidirectional_max_* (perception::BidirectionalFilteringApplies).
+  /// Converged when the mean of e over the last converge_window valid frames meets the law's
+  /// thresholds: single frames scatter by ~0.5° in θu (SIFT keypoint noise on the D405 images),
+  /// the mean of 5 by ~0.2°.
+  int converge_window = 5;
+  /// A homography is not used (counted as a failed frame; the arm holds) when fewer than this
+  /// fraction of the mask-filtered matches are inliers, or when its θu differs from the last
+  /// used frame's by more than stage3_max_rotation_jump_rad: the object is static and the arm
+  /// turns at most law.max_angular_speed_rad_s · period (0.03 rad) per step, so a larger jump
+  /// is a homography fitted to the wrong plane or to mismatches (seen in simulation: ~30 of 90
+  /// inliers and θu off by 0.3-1 rad on a box showing two faces).
+  double stage3_min_inlier_ratio = 0.5;
+  double stage3_max_rotation_jump_rad = 0.06;
+  /// Stage 3 falls back to stage 2 after this many consecutive failed homographies (occlusion:
+  /// the arm holds still meanwhile).
+  int stage3_max_failures = 15;
+
+  // --- Robustness ---
+  /// Stage 2/3: steps without a usable wrist estimate before falling back to stage 1.
+  int max_wrist_failures = 30;
+  /// Re-check the global camera every this many seconds in stages 2-3 (0 = never): an object
+  /// that moved by more than these sends the servo back to stage 1 (after two agreeing checks).
+  double global_recheck_period_s = 2.0;
+  double object_moved_m = 0.03;
+  double object_moved_rad = 0.17;
+  double timeout_s = 60.0;
+
+  kinematics::DifferentialIkOptions ik;
+  perception::ClusterSegmenterOptions segmenter;
+  perception::GlobalRegistrationOptions registration;
+  perception::WristPoseEstimatorOptions wrist;
+  perception::HomographyEstimatorOptions homography;
+
+  /// Throws std::invalid_argument naming the bad field.
+  void Validate() const;
+};
+
+/// What one Step decided and saw (for logs, reports and the evaluator's timeline).
+struct StepRecord {
+  double t_s = 0.0;
+  Stage stage = Stage::kStage1;
+  std::string event;  ///< Non-empty when something happened (transition, re-run, refusal...).
+  robot::ArmJoints q_target_rad = robot::ArmJoints::Zero();
+  geometry::Vector6d V_RE = geometry::Vector6d::Zero();  ///< Commanded TCP twist in R.
+  /// The current bottleneck estimate X̂_RBt (prior, posterior or, in stage 3, the TCP itself).
+  std::optional<geometry::Pose> X_RBt_estimate;
+  double error_translation_m = 0.0;  ///< |t_E - t_B̂| (stages 1-2) or |ρm - m*|, ρ-1 (stage 3).
+  double error_rotation_rad = 0.0;
+  int wrist_matches = 0;
+  int wrist_inliers = 0;
+  bool used_global = false;
+  bool used_wrist = false;
+  double compute_ms = 0.0;  ///< Wall time of this Step (perception + control).
+  double global_ms = 0.0;
+  double wrist_ms = 0.0;
+};
+
+/// Frames for one Step; either may be null when not captured this period (see Wants*).
+struct StepInputs {
+  double t_s = 0.0;
+  robot::JointState joint_state;
+  const camera::RgbdFrame* global = nullptr;
+  geometry::Pose X_RCg;  ///< Calibrated, current.
+  const camera::RgbdFrame* wrist = nullptr;
+  geometry::Pose X_ECw;  ///< Calibrated, current.
+};
+
+class ThreeStageServo {
+ public:
+  /// Builds the demo-side estimators once (segmenter, registration, wrist and homography
+  /// estimators with cached bottleneck features). Throws std::invalid_argument for bad options or
+  /// demo views that the estimators refuse (e.g. an empty mask).
+  ThreeStageServo(BottleneckViews views, const kinematics::ArmModel& servo_arm_model,
+                  ThreeStageServoOptions options = {});
+  ~ThreeStageServo();
+
+  /// Whether the next Step needs a global / wrist frame (render only what is used).
+  bool WantsGlobalFrame(double t_s) const;
+  bool WantsWristFrame() const;
+
+  /// One control period. Returns what was decided; the caller commands record.q_target_rad.
+  StepRecord Step(const StepInputs& inputs);
+
+  Stage stage() const { return stage_; }
+  bool done() const { return stage_ == Stage::kConverged || stage_ == Stage::kFailed; }
+  /// Why the servo failed (kFailed), empty otherwise.
+  const std::string& failure_reason() const { return failure_reason_; }
+  /// The final bottleneck estimate X_RBt: the TCP pose at convergence (Section III-B: the optimal
+  /// bottleneck is the EE pose that aligns the wrist images).
+  std::optional<geometry::Pose> X_RBt() const { return X_RBt_final_; }
+  const ThreeStageServoOptions& options() const { return options_; }
+
+ private:
+  struct WristSample {
+    geometry::Pose X_RBt;
+    int inliers = 0;
+  };
+
+  void Stage1(const StepInputs& in, const geometry::Pose& X_RE, StepRecord* record);
+  void Stage2(const StepInputs& in, const geometry::Pose& X_RE, StepRecord* record);
+  void Stage3(const StepInputs& in, const geometry::Pose& X_RE, StepRecord* record);
+  /// Segmentation + registration + Eq. 2; nullopt (and record->event) when refused.
+  std::optional<geometry::Pose> GlobalPrior(const StepInputs& in, StepRecord* record);
+  /// One wrist estimate → Eq. 3 sample; nullopt on failure.
+  std::optional<perception::WristEstimate> WristEstimate(const StepInputs& in, StepRecord* record);
+  /// The decoupled law towards X_RB_target (4-DoF: target tilt from the demo bottleneck).
+  geometry::Vector6d PoseLaw(const geometry::Pose& X_RE, const geometry::Pose& X_RB_target) const;
+  /// Applies the speed limits, then differential IK for one period.
+  void Command(const robot::ArmJoints& q, geometry::Vector6d V_RE, StepRecord* record);
+  /// In 4-DoF mode, keep only yaw about R's z of the rotation change from the demo bottleneck.
+  geometry::Pose ConstrainToFourDof(const geometry::Pose& X_RBt) const;
+  void EnterStage1(const std::string& why, StepRecord* record);
+  void EnterStage2(StepRecord* record);
+  void EnterStage3(StepRecord* record);
+  void Fail(const std::string& why, StepRecord* record);
+  bool CheckObjectMoved(const StepInputs& in, StepRecord* record);
+
+  BottleneckViews views_;
+  kinematics::ArmModel model_;
+  ThreeStageServoOptions options_;
+  kinematics::DifferentialIk ik_;
+  std::unique_ptr<perception::ClusterSegmenter> segmenter_;
+  std::unique_ptr<perception::GlobalRegistration> registration_;
+  std::unique_ptr<perception::WristPoseEstimator> wrist_;
+  std::unique_ptr<perception::HomographyEstimator> homography_;
+  estimation::BottleneckUkf ukf_;
+
+  Stage stage_ = Stage::kStage1;
+  std::string failure_reason_;
+  std::optional<geometry::Pose> X_RBt_prior_;
+  std::optional<geometry::Pose> X_RBt_final_;
+  int global_failures_ = 0;
+  int stage1_reruns_ = 0;
+  double t_start_s_ = -1.0;
+  int steps_at_prior_ = 0;
+  std::deque<WristSample> wrist_window_;
+  cv::Rect wrist_roi_;
+  int wrist_failures_ = 0;
+  int stage3_small_steps_ = 0;
+  int stage3_failures_ = 0;
+  std::deque<geometry::Vector6d> stage3_errors_;  ///< e of the last used frames.
+  bool bidirectional_ = false;
+  double last_step_t_s_ = -1.0;
+  double last_global_check_t_s_ = -1e9;
+  int moved_votes_ = 0;
+};
+
+}  // namespace odil::servo

@@ -1,0 +1,68 @@
+#include "odil/servo/servo_runner.h"
+
+#include <stdexcept>
+
+namespace odil::servo {
+
+ServoRunResult RunThreeStageServo(ThreeStageServo& servo, robot::Robot& robot,
+                                  robot::RgbdCamera& global_camera,
+                                  robot::RgbdCamera& wrist_camera,
+                                  const ServoRunOptions& options) {
+  if (global_camera.mount() != robot::CameraMount::kEyeToHand) {
+    throw std::invalid_argument("RunThreeStageServo: '" + global_camera.name() +
+                                "' is not an eye-to-hand camera");
+  }
+  if (wrist_camera.mount() != robot::CameraMount::kEyeInHand) {
+    throw std::invalid_argument("RunThreeStageServo: '" + wrist_camera.name() +
+                                "' is not an eye-in-hand camera");
+  }
+  ServoRunResult result;
+  const robot::JointState start = robot.ReadJointState();
+  const robot::Arm arm = wrist_camera.arm();
+  const robot::Arm other = robot::Other(arm);
+  robot.CommandJointTargets(other, start.q(other));  // Hold the other arm where it is.
+
+  camera::RgbdFrame global_frame, wrist_frame;
+  while (!servo.done()) {
+    if (options.stop != nullptr && options.stop->load()) {
+      robot.Stop();
+      result.failure_reason = "interrupted";
+      break;
+    }
+    StepInputs in;
+    in.joint_state = robot.ReadJointState();
+    in.t_s = in.joint_state.stamp_s;
+    if (servo.WantsGlobalFrame(in.t_s)) {
+      const robot::GrabStatus grabbed = global_camera.Grab(&global_frame);
+      if (grabbed.ok) in.global = &global_frame;
+    }
+    in.X_RCg = global_camera.calibrated_extrinsics();
+    if (servo.WantsWristFrame()) {
+      const robot::GrabStatus grabbed = wrist_camera.Grab(&wrist_frame);
+      if (grabbed.ok) in.wrist = &wrist_frame;
+    }
+    in.X_ECw = wrist_camera.calibrated_extrinsics();
+    StepRecord record = servo.Step(in);
+    robot.CommandJointTargets(arm, record.q_target_rad);
+    if (result.stages.empty() || result.stages.back().stage != record.stage) {
+      if (!result.stages.empty()) result.stages.back().t_end_s = record.t_s;
+      result.stages.push_back({record.stage, record.t_s, record.t_s});
+    }
+    if (options.on_step) options.on_step(record, in.global, in.wrist);
+    result.steps.push_back(std::move(record));
+    if (!servo.done()) robot.WaitForNextPeriod();
+  }
+  if (!result.steps.empty()) {
+    result.duration_s = result.steps.back().t_s - result.steps.front().t_s;
+    result.stages.back().t_end_s = result.steps.back().t_s;
+  }
+  result.converged = servo.stage() == Stage::kConverged;
+  if (result.converged) {
+    result.X_RBt = servo.X_RBt();
+  } else if (result.failure_reason.empty()) {
+    result.failure_reason = servo.failure_reason();
+  }
+  return result;
+}
+
+}  // namespace odil::servo

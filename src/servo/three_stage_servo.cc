@@ -1,0 +1,508 @@
+#include "odil/servo/three_stage_servo.h"
+
+#include <chrono>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+#include "odil/geometry/so3.h"
+
+namespace odil::servo {
+namespace {
+
+using geometry::Pose;
+using geometry::Vector6d;
+
+double WallMs(std::chrono::steady_clock::time_point since) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - since)
+      .count();
+}
+
+std::string Format(const char* format, double a, double b) {
+  char buffer[256];
+  std::snprintf(buffer, sizeof(buffer), format, a, b);
+  return buffer;
+}
+
+/// Rotation about R's z in the swing-twist decomposition of q (twist first): the yaw part of a
+/// rotation, well defined unless q turns z by exactly 180°.
+double TwistAboutZ(const Eigen::Quaterniond& q) { return 2.0 * std::atan2(q.z(), q.w()); }
+
+void Require(bool ok, const std::string& what) {
+  if (!ok) throw std::invalid_argument("ThreeStageServoOptions." + what);
+}
+
+}  // namespace
+
+const char* ToString(Stage stage) {
+  switch (stage) {
+    case Stage::kStage1: return "stage1";
+    case Stage::kStage2: return "stage2";
+    case Stage::kStage3: return "stage3";
+    case Stage::kConverged: return "converged";
+    case Stage::kFailed: return "failed";
+  }
+  return "?";
+}
+
+void ThreeStageServoOptions::Validate() const {
+  Require(control_period_s > 0.0 && std::isfinite(control_period_s),
+          "control_period_s must be > 0");
+  Require(gain_translation_per_s > 0.0 && gain_translation_per_s * control_period_s <= 1.0,
+          "gain_translation_per_s must be in (0, 1/control_period_s]");
+  Require(gain_rotation_per_s > 0.0 && gain_rotation_per_s * control_period_s <= 1.0,
+          "gain_rotation_per_s must be in (0, 1/control_period_s]");
+  Require(max_speed_m_s > 0.0, "max_speed_m_s must be > 0");
+  Require(max_angular_rad_s > 0.0, "max_angular_rad_s must be > 0");
+  Require(max_global_failures >= 1, "max_global_failures must be >= 1");
+  Require(max_stage1_reruns >= 0, "max_stage1_reruns must be >= 0");
+  Require(prior_reached_m > 0.0 && prior_reached_rad > 0.0,
+          "prior_reached_m / prior_reached_rad must be > 0");
+  Require(stage1_settle_steps >= 0, "stage1_settle_steps must be >= 0");
+  Require(stage2_min_inliers >= 3, "stage2_min_inliers must be >= 3");
+  Require(stability_window >= 2, "stability_window must be >= 2");
+  Require(stage2_max_spread_m > 0.0 && stage2_max_spread_rad > 0.0,
+          "stage2_max_spread_m / stage2_max_spread_rad must be > 0");
+  Require((prior_std.array() > 0.0).all() && prior_std.allFinite(), "prior_std must be > 0");
+  Require(wrist_covariance_scale > 0.0, "wrist_covariance_scale must be > 0");
+  Require(wrist_min_std_m > 0.0 && wrist_min_std_rad > 0.0,
+          "wrist_min_std_m / wrist_min_std_rad must be > 0");
+  Require(stage3_window >= 1, "stage3_window must be >= 1");
+  Require(max_consecutive_rejections >= 1, "max_consecutive_rejections must be >= 1");
+  Require(converge_window >= 1, "converge_window must be >= 1");
+  Require(stage3_max_failures >= 1, "stage3_max_failures must be >= 1");
+  Require(stage3_min_inlier_ratio >= 0.0 && stage3_min_inlier_ratio <= 1.0,
+          "stage3_min_inlier_ratio must be in [0, 1]");
+  Require(stage3_max_rotation_jump_rad > 0.0, "stage3_max_rotation_jump_rad must be > 0");
+  Require(max_wrist_failures >= 1, "max_wrist_failures must be >= 1");
+  Require(global_recheck_period_s >= 0.0, "global_recheck_period_s must be >= 0");
+  Require(object_moved_m > 0.0 && object_moved_rad > 0.0,
+          "object_moved_m / object_moved_rad must be > 0");
+  Require(timeout_s > 0.0, "timeout_s must be > 0");
+  stage3_entry.Validate();
+  ukf.Validate();
+  ik.Validate();
+  segmenter.Validate();
+  wrist.Validate();
+  law.Validate();
+  homography.Validate();
+}
+
+ThreeStageServo::ThreeStageServo(BottleneckViews views, const kinematics::ArmModel& model,
+                                 ThreeStageServoOptions options)
+    : views_(std::move(views)),
+      model_(model),
+      options_(std::move(options)),
+      ik_(model, [&] {
+        kinematics::DifferentialIkOptions ik = options_.ik;
+        // 4-DoF control still servoes the tilt, to the demo bottleneck's (see
+        // ConstrainToFourDof), so the differential IK always tracks the full twist.
+        ik.mode = kinematics::IkMode::k6Dof;
+        return ik;
+      }()),
+      ukf_(options_.ukf) {
+  options_.Validate();
+  if (model.arm() != views_.servo_arm) {
+    throw std::invalid_argument("ThreeStageServo: the arm model is not the servo arm's");
+  }
+  segmenter_ = std::make_unique<perception::ClusterSegmenter>(
+      views_.global_frame, views_.global_mask, options_.segmenter);
+  registration_ = std::make_unique<perception::GlobalRegistration>(
+      views_.global_frame, views_.global_mask, options_.registration);
+  wrist_ = std::make_unique<perception::WristPoseEstimator>(views_.wrist_frame,
+                                                            views_.wrist_mask, options_.wrist);
+  homography_ = std::make_unique<perception::HomographyEstimator>(
+      views_.wrist_frame, views_.wrist_mask, options_.homography);
+}
+
+ThreeStageServo::~ThreeStageServo() = default;
+
+bool ThreeStageServo::WantsGlobalFrame(double t_s) const {
+  switch (stage_) {
+    case Stage::kStage1:
+      return !X_RBt_prior_.has_value();
+    case Stage::kStage2:
+    case Stage::kStage3:
+      return options_.global_recheck_period_s > 0.0 &&
+             t_s - last_global_check_t_s_ >= options_.global_recheck_period_s - 1e-9;
+    default:
+      return false;
+  }
+}
+
+bool ThreeStageServo::WantsWristFrame() const { return !done(); }
+
+StepRecord ThreeStageServo::Step(const StepInputs& in) {
+  const auto start = std::chrono::steady_clock::now();
+  StepRecord record;
+  record.t_s = in.t_s;
+  const robot::ArmJoints& q = in.joint_state.q(views_.servo_arm);
+  record.q_target_rad = q;  // Hold still unless a stage commands motion.
+  if (t_start_s_ < 0.0) t_start_s_ = in.t_s;
+  if (!done() && in.t_s - t_start_s_ > options_.timeout_s) {
+    Fail(Format("timeout: not converged after %.1f s (limit %.1f s)", in.t_s - t_start_s_,
+                options_.timeout_s) +
+             " in " + ToString(stage_),
+         &record);
+  }
+  const Pose X_RE = model_.TcpPose(q);
+  switch (stage_) {
+    case Stage::kStage1: Stage1(in, X_RE, &record); break;
+    case Stage::kStage2: Stage2(in, X_RE, &record); break;
+    case Stage::kStage3: Stage3(in, X_RE, &record); break;
+    default: break;
+  }
+  if (stage_ == Stage::kStage2 || stage_ == Stage::kStage3) CheckObjectMoved(in, &record);
+  record.stage = stage_;
+  last_step_t_s_ = in.t_s;
+  record.compute_ms = WallMs(start);
+  return record;
+}
+
+// --- Stage 1 ---------------------------------------------------------------------------------
+
+void ThreeStageServo::Stage1(const StepInputs& in, const Pose& X_RE, StepRecord* record) {
+  if (!X_RBt_prior_) {
+    if (in.global == nullptr) return;  // Wait for a global frame.
+    X_RBt_prior_ = GlobalPrior(in, record);
+    if (!X_RBt_prior_) {
+      if (++global_failures_ >= options_.max_global_failures) {
+        Fail("global camera: the task object was not found in " +
+                 std::to_string(global_failures_) + " frames in a row (" + record->event + ")",
+             record);
+      }
+      return;
+    }
+    global_failures_ = 0;
+    steps_at_prior_ = 0;
+    wrist_window_.clear();
+    record->event = "stage 1: prior from the global camera";
+  }
+  record->X_RBt_estimate = *X_RBt_prior_;
+
+  // The wrist camera is tried on every step; stage 2 starts once it is stable (Section III-C).
+  if (in.wrist != nullptr) {
+    const auto estimate = WristEstimate(in, record);
+    if (estimate && estimate->num_inliers >= options_.stage2_min_inliers) {
+      wrist_window_.push_back(
+          {ConstrainToFourDof(perception::BottleneckFromWristEstimate(X_RE, in.X_ECw,
+                                                                      estimate->X_CwCwB)),
+           estimate->num_inliers});
+      while (static_cast<int>(wrist_window_.size()) > options_.stability_window) {
+        wrist_window_.pop_front();
+      }
+    } else {
+      wrist_window_.clear();  // "Stable" means consecutive confident estimates.
+    }
+    if (static_cast<int>(wrist_window_.size()) == options_.stability_window) {
+      // Spread: RMS distance of the window's estimates from the latest one.
+      double sum_m2 = 0.0, sum_rad2 = 0.0;
+      for (const WristSample& s : wrist_window_) {
+        sum_m2 += std::pow(geometry::TranslationDistance(s.X_RBt, wrist_window_.back().X_RBt), 2);
+        sum_rad2 += std::pow(geometry::RotationDistance(s.X_RBt, wrist_window_.back().X_RBt), 2);
+      }
+      const double n = static_cast<double>(wrist_window_.size() - 1);
+      if (std::sqrt(sum_m2 / n) <= options_.stage2_max_spread_m &&
+          std::sqrt(sum_rad2 / n) <= options_.stage2_max_spread_rad) {
+        EnterStage2(record);
+        Stage2(in, X_RE, record);
+        return;
+      }
+    }
+  }
+
+  const Pose& X_RBt = *X_RBt_prior_;
+  record->error_translation_m = geometry::TranslationDistance(X_RE, X_RBt);
+  record->error_rotation_rad = geometry::RotationDistance(X_RE, X_RBt);
+  if (record->error_translation_m < options_.prior_reached_m &&
+      record->error_rotation_rad < options_.prior_reached_rad) {
+    if (++steps_at_prior_ > options_.stage1_settle_steps) {
+      // At the prior and still no stable wrist view: the prior is wrong or the object is out of
+      // the wrist camera's view. Re-run stage 1 (Section IV-B) from a fresh global frame.
+      if (stage1_reruns_ >= options_.max_stage1_reruns) {
+        Fail("wrist camera: the task object is not visible at the global prior after " +
+                 std::to_string(stage1_reruns_ + 1) + " runs of stage 1",
+             record);
+        return;
+      }
+      ++stage1_reruns_;
+      EnterStage1("wrist camera does not see the object at the prior: re-running stage 1",
+                  record);
+      return;
+    }
+  }
+  Command(in.joint_state.q(views_.servo_arm), PoseLaw(X_RE, X_RBt), record);
+}
+
+std::optional<Pose> ThreeStageServo::GlobalPrior(const StepInputs& in, StepRecord* record) {
+  const auto start = std::chrono::steady_clock::now();
+  record->used_global = true;
+  last_global_check_t_s_ = in.t_s;
+  const perception::SegmentationResult segmentation = segmenter_->Segment(*in.global);
+  if (!segmentation.ok()) {
+    record->event = "global segmentation refused: " + segmentation.message;
+    record->global_ms = WallMs(start);
+    return std::nullopt;
+  }
+  const perception::RegistrationResult registration =
+      registration_->Register(*in.global, segmentation.mask);
+  record->global_ms = WallMs(start);
+  if (!registration.ok()) {
+    record->event = "global registration refused: " + registration.message;
+    return std::nullopt;
+  }
+  // Eq. (2), then the 4-DoF constraint: a yawed object moves the bottleneck by a yaw.
+  return ConstrainToFourDof(
+      perception::BottleneckPriorFromGlobal(in.X_RCg, registration.dX_CgO, views_.X_RB));
+}
+
+std::optional<perception::WristEstimate> ThreeStageServo::WristEstimate(const StepInputs& in,
+                                                                         StepRecord* record) {
+  const auto start = std::chrono::steady_clock::now();
+  record->used_wrist = true;
+  perception::WristEstimate estimate = wrist_->Estimate(*in.wrist, cv::Mat(), wrist_roi_);
+  record->wrist_ms += WallMs(start);
+  record->wrist_matches = estimate.num_unidirectional;
+  record->wrist_inliers = estimate.num_inliers;
+  if (!estimate.ok()) {
+    wrist_roi_ = cv::Rect();
+    return std::nullopt;
+  }
+  wrist_roi_ = estimate.live_object_roi;
+  return estimate;
+}
+
+// --- Stage 2 ---------------------------------------------------------------------------------
+
+void ThreeStageServo::EnterStage2(StepRecord* record) {
+  stage_ = Stage::kStage2;
+  wrist_failures_ = 0;
+  stage3_small_steps_ = 0;
+  const geometry::Matrix6d P_prior = options_.prior_std.array().square().matrix().asDiagonal();
+  const auto init = ukf_.Initialize(*X_RBt_prior_, P_prior);
+  if (!init.ok()) {
+    Fail(std::string("UKF refused the global prior: ") + init.message, record);
+    return;
+  }
+  // The window's estimates are the first measurements.
+  int rejected = 0;
+  for (const WristSample& s : wrist_window_) {
+    if (!ukf_.Update(s.X_RBt).accepted()) ++rejected;
+  }
+  record->event = "stage 2: wrist camera stable";
+  if (rejected == static_cast<int>(wrist_window_.size())) {
+    // The stable, confident wrist estimates contradict the prior beyond the gate: the global
+    // estimate was wrong (a flip, a calibration error). Restart the filter on the wrist camera.
+    const auto restart = ukf_.Initialize(wrist_window_.back().X_RBt, P_prior * 0.25);
+    (void)restart;
+    record->event += "; global prior contradicted by the wrist camera, filter restarted on it";
+  }
+}
+
+void ThreeStageServo::Stage2(const StepInputs& in, const Pose& X_RE, StepRecord* record) {
+  const double dt_s = last_step_t_s_ < 0.0 ? 0.0 : std::max(0.0, in.t_s - last_step_t_s_);
+  (void)ukf_.Predict(dt_s);
+  if (in.wrist != nullptr) {
+    const auto estimate = WristEstimate(in, record);
+    if (estimate) {
+      const Pose z = ConstrainToFourDof(
+          perception::BottleneckFromWristEstimate(X_RE, in.X_ECw, estimate->X_CwCwB));
+      geometry::Matrix6d R = options_.wrist_covariance_scale *
+                             perception::BottleneckCovarianceFromWristEstimate(
+                                 X_RE, in.X_ECw, estimate->X_CwCwB, estimate->covariance);
+      for (int i = 0; i < 3; ++i) {
+        R(i, i) = std::max(R(i, i), options_.wrist_min_std_m * options_.wrist_min_std_m);
+        R(i + 3, i + 3) =
+            std::max(R(i + 3, i + 3), options_.wrist_min_std_rad * options_.wrist_min_std_rad);
+      }
+      const auto update = ukf_.Update(z, R);
+      if (update.accepted()) {
+        wrist_failures_ = 0;
+      } else if (ukf_.consecutive_rejections() >= options_.max_consecutive_rejections) {
+        const auto restart = ukf_.Initialize(z, R * 4.0);
+        (void)restart;
+        record->event = "stage 2: wrist estimates keep contradicting the filter; restarted on them";
+      }
+    } else if (++wrist_failures_ >= options_.max_wrist_failures) {
+      EnterStage1("wrist camera lost the task object in stage 2", record);
+      return;
+    }
+  }
+  const Pose X_RBt = ConstrainToFourDof(ukf_.robot_from_test_bottleneck());
+  record->X_RBt_estimate = X_RBt;
+  record->error_translation_m = geometry::TranslationDistance(X_RE, X_RBt);
+  record->error_rotation_rad = geometry::RotationDistance(X_RE, X_RBt);
+  const estimation::RelativePoseCheck check =
+      ukf_.CheckRelativePose(X_RE, in.X_ECw, options_.stage3_entry);
+  stage3_small_steps_ = check.small ? stage3_small_steps_ + 1 : 0;
+  if (stage3_small_steps_ >= options_.stage3_window) {
+    EnterStage3(record);
+    return;  // Hold this step; stage 3 starts from the next frame.
+  }
+  Command(in.joint_state.q(views_.servo_arm), PoseLaw(X_RE, X_RBt), record);
+}
+
+// --- Stage 3 ---------------------------------------------------------------------------------
+
+void ThreeStageServo::EnterStage3(StepRecord* record) {
+  stage_ = Stage::kStage3;
+  stage3_failures_ = 0;
+  stage3_errors_.clear();
+  bidirectional_ = false;
+  homography_->Reset();
+  record->event = "stage 3: posterior relative pose small";
+}
+
+void ThreeStageServo::Stage3(const StepInputs& in, const Pose& X_RE, StepRecord* record) {
+  record->X_RBt_estimate = X_RE;
+  if (in.wrist == nullptr) return;
+  const auto start = std::chrono::steady_clock::now();
+  record->used_wrist = true;
+  // Bi-directional filtering uses the bottleneck mask on the live image (the estimator dilates
+  // it), as the paper assumes once e is small.
+  const perception::HomographyEstimate h =
+      homography_->Estimate(*in.wrist, cv::Mat(), bidirectional_);
+  record->wrist_ms += WallMs(start);
+  record->wrist_matches = h.num_unidirectional;
+  record->wrist_inliers = h.num_inliers;
+  std::string refusal;
+  if (!h.ok()) {
+    refusal = h.message;
+  } else if (h.num_inliers < options_.stage3_min_inlier_ratio * h.num_unidirectional) {
+    refusal = "only " + std::to_string(h.num_inliers) + " of " +
+              std::to_string(h.num_unidirectional) + " matches are homography inliers";
+  } else if (!stage3_errors_.empty() &&
+             (h.e.tail<3>() - stage3_errors_.back().tail<3>()).norm() >
+                 options_.stage3_max_rotation_jump_rad) {
+    refusal = Format("θu jumped by %.3f rad (limit %.3f)",
+                     (h.e.tail<3>() - stage3_errors_.back().tail<3>()).norm(),
+                     options_.stage3_max_rotation_jump_rad);
+  }
+  if (!refusal.empty()) {
+    // Occlusion, a bad frame or a wrong plane: hold still and wait (Section IV-B: the
+    // controller "occasionally recovered from these situations over time"); fall back to
+    // stage 2 if it lasts.
+    if (++stage3_failures_ >= options_.stage3_max_failures) {
+      stage_ = Stage::kStage2;
+      stage3_small_steps_ = 0;
+      wrist_failures_ = 0;
+      record->event = "stage 3: no usable homography for " + std::to_string(stage3_failures_) +
+                      " frames (" + refusal + "); back to stage 2";
+    }
+    return;
+  }
+  stage3_failures_ = 0;
+  const Vector6d& e = h.e;
+  stage3_errors_.push_back(e);
+  while (static_cast<int>(stage3_errors_.size()) > options_.converge_window) {
+    stage3_errors_.pop_front();
+  }
+  record->error_translation_m = e.head<3>().norm();  // |ρm - m*| incl. ρ - 1 (normalized).
+  record->error_rotation_rad = e.tail<3>().norm();
+  if (!bidirectional_ && perception::BidirectionalFilteringApplies(e, options_.homography)) {
+    bidirectional_ = true;
+    record->event = "stage 3: bi-directional filtering on";
+  }
+  if (static_cast<int>(stage3_errors_.size()) == options_.converge_window) {
+    Vector6d mean = Vector6d::Zero();
+    for (const Vector6d& past : stage3_errors_) mean += past;
+    mean /= static_cast<double>(stage3_errors_.size());
+    if (mean.head<3>().norm() < options_.law.converged_translation &&
+        mean.tail<3>().norm() < options_.law.converged_rotation_rad) {
+      stage_ = Stage::kConverged;
+      X_RBt_final_ = X_RE;
+      record->event = "converged";
+      return;
+    }
+  }
+  // v = -λ L̂⁻¹ e in the camera frame (Z* from the bottleneck depth), then the TCP twist in R
+  // through the calibrated hand-eye and FK.
+  const TwoHalfDCommand command = TwoHalfDVelocity(e, h.m_star, h.Z_star_m, options_.law);
+  if (!command.ok()) {
+    record->event = std::string("stage 3: 2.5-D law refused e: ") + command.message;
+    return;
+  }
+  Vector6d V_RE = EndEffectorTwistInBase(X_RE, in.X_ECw, command.V_Cw);
+  if (!options_.six_dof) {
+    // 4-DoF: the 2.5-D law's translation and yaw; the tilt is held at the demo bottleneck's.
+    const Vector6d V_tilt = PoseLaw(X_RE, ConstrainToFourDof(X_RE));
+    V_RE(3) = V_tilt(3);
+    V_RE(4) = V_tilt(4);
+  }
+  Command(in.joint_state.q(views_.servo_arm), V_RE, record);
+}
+
+// --- Shared pieces ---------------------------------------------------------------------------
+
+Vector6d ThreeStageServo::PoseLaw(const Pose& X_RE, const Pose& X_RB_target) const {
+  // e = x^E - x̂^B' with the rotation part taken on SO(3): θu of R_E R_Bᵀ (expressed in R), so
+  // that dR_E/dt = [ω]x R_E with ω = -λ θu drives R_E R_Bᵀ to I along a geodesic.
+  Vector6d V;
+  V.head<3>() = -options_.gain_translation_per_s *
+                (X_RE.translation() - X_RB_target.translation());
+  V.tail<3>() = -options_.gain_rotation_per_s *
+                geometry::LogSO3(X_RE.rotation() * X_RB_target.rotation().inverse());
+  return V;
+}
+
+void ThreeStageServo::Command(const robot::ArmJoints& q, Vector6d V_RE, StepRecord* record) {
+  const double speed = V_RE.head<3>().norm();
+  if (speed > options_.max_speed_m_s) V_RE.head<3>() *= options_.max_speed_m_s / speed;
+  const double angular = V_RE.tail<3>().norm();
+  if (angular > options_.max_angular_rad_s) V_RE.tail<3>() *= options_.max_angular_rad_s / angular;
+  const kinematics::DifferentialIkResult ik = ik_.Compute(q, V_RE, options_.control_period_s);
+  if (!ik.ok()) {
+    record->event = std::string("differential IK refused the command: ") + ik.message;
+    return;
+  }
+  record->V_RE = V_RE;
+  record->q_target_rad = ik.q_next_rad;
+}
+
+Pose ThreeStageServo::ConstrainToFourDof(const Pose& X_RBt) const {
+  if (options_.six_dof) return X_RBt;
+  // A yaw of the object about the vertical moves the bottleneck by the same yaw (about a
+  // vertical axis through the object): keep the estimate's position and its yaw relative to the
+  // demo bottleneck, and the demo bottleneck's tilt.
+  const Eigen::Quaterniond change = X_RBt.rotation() * views_.X_RB.rotation().inverse();
+  const double yaw = TwistAboutZ(change.normalized());
+  return Pose(geometry::RotZ(yaw) * views_.X_RB.rotation(), X_RBt.translation());
+}
+
+void ThreeStageServo::EnterStage1(const std::string& why, StepRecord* record) {
+  stage_ = Stage::kStage1;
+  X_RBt_prior_.reset();
+  wrist_window_.clear();
+  wrist_roi_ = cv::Rect();
+  steps_at_prior_ = 0;
+  moved_votes_ = 0;
+  record->event = "stage 1: " + why;
+}
+
+void ThreeStageServo::Fail(const std::string& why, StepRecord* record) {
+  stage_ = Stage::kFailed;
+  failure_reason_ = why;
+  record->event = "failed: " + why;  // record->q_target_rad stays the measured q: hold still.
+}
+
+bool ThreeStageServo::CheckObjectMoved(const StepInputs& in, StepRecord* record) {
+  if (in.global == nullptr || !X_RBt_prior_ || options_.global_recheck_period_s <= 0.0) {
+    return false;
+  }
+  std::string saved_event = record->event;
+  const std::optional<Pose> fresh = GlobalPrior(in, record);
+  record->event = saved_event;  // A refused re-check (the arm occludes the object) is normal.
+  if (!fresh) return false;
+  const bool moved =
+      geometry::TranslationDistance(*fresh, *X_RBt_prior_) > options_.object_moved_m ||
+      geometry::RotationDistance(*fresh, *X_RBt_prior_) > options_.object_moved_rad;
+  moved_votes_ = moved ? moved_votes_ + 1 : 0;
+  if (moved_votes_ < 2) return false;
+  // Two agreeing re-checks: the object moved (Section III-C). Start over from the new prior.
+  EnterStage1("the global camera saw the object move", record);
+  X_RBt_prior_ = fresh;
+  record->X_RBt_estimate = fresh;
+  return true;
+}
+
+}  // namespace odil::servo
