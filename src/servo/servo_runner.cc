@@ -4,16 +4,16 @@
 
 namespace odil::servo {
 
-ServoRunResult RunThreeStageServo(ThreeStageServo& servo, robot::Robot& robot,
+ServoRunResult RunServo(VisualServo& servo, robot::Robot& robot,
                                   robot::RgbdCamera& global_camera,
                                   robot::RgbdCamera& wrist_camera,
                                   const ServoRunOptions& options) {
   if (global_camera.mount() != robot::CameraMount::kEyeToHand) {
-    throw std::invalid_argument("RunThreeStageServo: '" + global_camera.name() +
+    throw std::invalid_argument("RunServo: '" + global_camera.name() +
                                 "' is not an eye-to-hand camera");
   }
   if (wrist_camera.mount() != robot::CameraMount::kEyeInHand) {
-    throw std::invalid_argument("RunThreeStageServo: '" + wrist_camera.name() +
+    throw std::invalid_argument("RunServo: '" + wrist_camera.name() +
                                 "' is not an eye-in-hand camera");
   }
   ServoRunResult result;

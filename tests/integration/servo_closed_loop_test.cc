@@ -138,7 +138,7 @@ Outcome MoveAndServo(
     };
   }
   Outcome outcome;
-  outcome.run = RunThreeStageServo(servo, robot, global, wrist, run_options);
+  outcome.run = RunServo(servo, robot, global, wrist, run_options);
   const Pose X_RBt_true = X_RO_test * b.X_RO_demo.inverse() * b.views.X_RB;
   const Pose X_RE_true = world.TcpPoseInRobot(kServoArm);
   outcome.error_m = geometry::TranslationDistance(X_RE_true, X_RBt_true);
@@ -227,7 +227,7 @@ TEST_F(ServoClosedLoop, FailsWithAReasonWhenTheObjectIsGone) {
   sim::SimRobot robot(world_.get());
   sim::SimCamera global(world_.get(), kGlobal);
   sim::SimCamera wrist(world_.get(), kWrist);
-  const ServoRunResult run = RunThreeStageServo(servo, robot, global, wrist);
+  const ServoRunResult run = RunServo(servo, robot, global, wrist);
   PrintRun(run);
   EXPECT_FALSE(run.converged);
   EXPECT_NE(run.failure_reason.find("global camera"), std::string::npos) << run.failure_reason;

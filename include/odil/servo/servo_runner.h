@@ -1,5 +1,5 @@
 #pragma once
-// Runs a ThreeStageServo against the hardware interfaces (robot::Robot, robot::RgbdCamera) at
+// Runs a VisualServo (ThreeStageServo or a baseline) against the hardware interfaces (robot::Robot, robot::RgbdCamera) at
 // the robot's control period until it converges, fails or is stopped. Only the interfaces are
 // used, so the same loop drives the simulation and a real robot.
 
@@ -11,7 +11,7 @@
 
 #include "odil/robot/rgbd_camera.h"
 #include "odil/robot/robot.h"
-#include "odil/servo/three_stage_servo.h"
+#include "odil/servo/visual_servo.h"
 
 namespace odil::servo {
 
@@ -42,9 +42,9 @@ struct ServoRunResult {
   double duration_s = 0.0;  ///< Robot time from the first to the last step.
 };
 
-/// The servo arm's camera must be eye-in-hand on servo.views' servo arm; the other arm is held
+/// `wrist_camera` must be eye-in-hand, on the servo arm; the other arm is held
 /// at its current joints. Returns when the servo is done (or stopped).
-ServoRunResult RunThreeStageServo(ThreeStageServo& servo, robot::Robot& robot,
+ServoRunResult RunServo(VisualServo& servo, robot::Robot& robot,
                                   robot::RgbdCamera& global_camera,
                                   robot::RgbdCamera& wrist_camera,
                                   const ServoRunOptions& options = {});

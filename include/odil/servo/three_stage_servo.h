@@ -38,11 +38,9 @@
 #include "odil/perception/wrist_pose_estimator.h"
 #include "odil/robot/types.h"
 #include "odil/servo/two_half_d_law.h"
+#include "odil/servo/visual_servo.h"
 
 namespace odil::servo {
-
-enum class Stage { kStage1, kStage2, kStage3, kConverged, kFailed };
-const char* ToString(Stage stage);
 
 /// What the controller knows from the demonstration (all of it recorded, none ground truth).
 struct BottleneckViews {
@@ -148,37 +146,7 @@ struct ThreeStageServoOptions {
   void Validate() const;
 };
 
-/// What one Step decided and saw (for logs, reports and the evaluator's timeline).
-struct StepRecord {
-  double t_s = 0.0;
-  Stage stage = Stage::kStage1;
-  std::string event;  ///< Non-empty when something happened (transition, re-run, refusal...).
-  robot::ArmJoints q_target_rad = robot::ArmJoints::Zero();
-  geometry::Vector6d V_RE = geometry::Vector6d::Zero();  ///< Commanded TCP twist in R.
-  /// The current bottleneck estimate X̂_RBt (prior, posterior or, in stage 3, the TCP itself).
-  std::optional<geometry::Pose> X_RBt_estimate;
-  double error_translation_m = 0.0;  ///< |t_E - t_B̂| (stages 1-2) or |ρm - m*|, ρ-1 (stage 3).
-  double error_rotation_rad = 0.0;
-  int wrist_matches = 0;
-  int wrist_inliers = 0;
-  bool used_global = false;
-  bool used_wrist = false;
-  double compute_ms = 0.0;  ///< Wall time of this Step (perception + control).
-  double global_ms = 0.0;
-  double wrist_ms = 0.0;
-};
-
-/// Frames for one Step; either may be null when not captured this period (see Wants*).
-struct StepInputs {
-  double t_s = 0.0;
-  robot::JointState joint_state;
-  const camera::RgbdFrame* global = nullptr;
-  geometry::Pose X_RCg;  ///< Calibrated, current.
-  const camera::RgbdFrame* wrist = nullptr;
-  geometry::Pose X_ECw;  ///< Calibrated, current.
-};
-
-class ThreeStageServo {
+class ThreeStageServo final : public VisualServo {
  public:
   /// Builds the demo-side estimators once (segmenter, registration, wrist and homography
   /// estimators with cached bottleneck features). Throws std::invalid_argument for bad options or
@@ -187,20 +155,15 @@ class ThreeStageServo {
                   ThreeStageServoOptions options = {});
   ~ThreeStageServo();
 
-  /// Whether the next Step needs a global / wrist frame (render only what is used).
-  bool WantsGlobalFrame(double t_s) const;
-  bool WantsWristFrame() const;
-
-  /// One control period. Returns what was decided; the caller commands record.q_target_rad.
-  StepRecord Step(const StepInputs& inputs);
-
-  Stage stage() const { return stage_; }
-  bool done() const { return stage_ == Stage::kConverged || stage_ == Stage::kFailed; }
-  /// Why the servo failed (kFailed), empty otherwise.
-  const std::string& failure_reason() const { return failure_reason_; }
-  /// The final bottleneck estimate X_RBt: the TCP pose at convergence (Section III-B: the optimal
-  /// bottleneck is the EE pose that aligns the wrist images).
-  std::optional<geometry::Pose> X_RBt() const { return X_RBt_final_; }
+  std::string name() const override { return "odil"; }
+  bool WantsGlobalFrame(double t_s) const override;
+  bool WantsWristFrame() const override;
+  StepRecord Step(const StepInputs& inputs) override;
+  Stage stage() const override { return stage_; }
+  const std::string& failure_reason() const override { return failure_reason_; }
+  /// The TCP pose at convergence (Section III-B: the optimal bottleneck is the EE pose that
+  /// aligns the wrist images).
+  std::optional<geometry::Pose> X_RBt() const override { return X_RBt_final_; }
   const ThreeStageServoOptions& options() const { return options_; }
 
  private:
