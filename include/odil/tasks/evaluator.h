@@ -1,0 +1,45 @@
+#pragma once
+// The evaluator: a task's success predicate (task file `success:`) measured on ground truth.
+// The vocabulary (docs/tasks.md): above, upright, inside, near, apart; all must hold together,
+// continuously for hold_s while the robot keeps its last targets.
+
+#include <string>
+#include <vector>
+
+#include "odil/sim/world.h"
+#include "odil/tasks/task_spec.h"
+
+namespace odil::tasks {
+
+/// One condition's measurement: `value` against `threshold` (m or rad, see `unit`).
+struct Measurement {
+  std::string label;
+  double value = 0.0;
+  double threshold = 0.0;
+  std::string unit;
+  bool ok = false;
+  std::string detail;  ///< e.g. which axis of a region is violated.
+};
+
+struct ConditionCheck {
+  bool ok = false;
+  std::vector<Measurement> measurements;
+  std::string reason;  ///< The first failed condition with its value; empty if ok.
+};
+
+/// Measures every condition once, now. Throws std::invalid_argument if a condition names an
+/// object the world does not have (a task/world mismatch).
+ConditionCheck CheckConditions(const sim::World& world, const SuccessSpec& success);
+
+struct Outcome {
+  bool success = false;
+  std::string reason;   ///< Why not (first failed condition, and when), or "".
+  double held_s = 0.0;  ///< How long the conditions held before failing (or hold_s).
+  std::vector<Measurement> measurements;  ///< At the last check.
+};
+
+/// Runs the world for the predicate's hold time, checking every control period (the arms keep
+/// their current targets). Success if every check passes.
+Outcome Evaluate(sim::World& world, const TaskSpec& task);
+
+}  // namespace odil::tasks

@@ -1,0 +1,117 @@
+#include "odil/tasks/evaluator.h"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+namespace odil::tasks {
+
+using geometry::Pose;
+
+namespace {
+
+Eigen::Vector3d PointInRobot(const sim::World& world, const ObjectPoint& point) {
+  return world.ObjectPose(point.object) * point.p_OQ;
+}
+
+std::string Format(double value) {
+  std::ostringstream s;
+  s.precision(4);
+  s << value;
+  return s.str();
+}
+
+Measurement Measure(const sim::World& world, const SuccessCondition& c) {
+  Measurement m;
+  m.label = c.label;
+  switch (c.kind) {
+    case ConditionKind::kAbove: {
+      m.value = PointInRobot(world, c.a).z();
+      m.threshold = c.height_m;
+      m.unit = "m";
+      m.ok = m.value >= m.threshold;
+      m.detail = "height " + Format(m.value) + " m, needs >= " + Format(m.threshold) + " m";
+      break;
+    }
+    case ConditionKind::kUpright: {
+      const Eigen::Vector3d z_R =
+          world.ObjectPose(c.a.object).rotation() * Eigen::Vector3d::UnitZ();
+      m.value = std::acos(std::clamp(z_R.z(), -1.0, 1.0));
+      m.threshold = c.max_tilt_rad;
+      m.unit = "rad";
+      m.ok = m.value <= m.threshold;
+      m.detail = "tilt " + Format(m.value * 180.0 / M_PI) + " deg, allowed " +
+                 Format(m.threshold * 180.0 / M_PI) + " deg";
+      break;
+    }
+    case ConditionKind::kInside: {
+      const Eigen::Vector3d p_GQ =
+          world.ObjectPose(c.region_object).inverse() * PointInRobot(world, c.a);
+      // Distance outside the box along the worst axis (0 when inside).
+      const Eigen::Vector3d below = (c.region_min - p_GQ).cwiseMax(0.0);
+      const Eigen::Vector3d above = (p_GQ - c.region_max).cwiseMax(0.0);
+      m.value = below.cwiseMax(above).maxCoeff();
+      m.threshold = 0.0;
+      m.unit = "m";
+      m.ok = m.value <= 0.0;
+      std::ostringstream s;
+      s.precision(4);
+      s << "point at (" << p_GQ.x() << ", " << p_GQ.y() << ", " << p_GQ.z() << ") m in "
+        << c.region_object << ", " << m.value << " m outside the region";
+      m.detail = s.str();
+      break;
+    }
+    case ConditionKind::kNear:
+    case ConditionKind::kApart: {
+      m.value = (PointInRobot(world, c.a) - PointInRobot(world, c.b)).norm();
+      m.threshold = c.distance_m;
+      m.unit = "m";
+      const bool near = c.kind == ConditionKind::kNear;
+      m.ok = near ? m.value <= m.threshold : m.value >= m.threshold;
+      m.detail = "distance " + Format(m.value) + " m, needs " + (near ? "<= " : ">= ") +
+                 Format(m.threshold) + " m";
+      break;
+    }
+  }
+  return m;
+}
+
+}  // namespace
+
+ConditionCheck CheckConditions(const sim::World& world, const SuccessSpec& success) {
+  ConditionCheck check;
+  check.ok = true;
+  for (const SuccessCondition& c : success.all) {
+    check.measurements.push_back(Measure(world, c));
+    const Measurement& m = check.measurements.back();
+    if (!m.ok && check.ok) {
+      check.ok = false;
+      check.reason = m.label + ": " + m.detail;
+    }
+  }
+  return check;
+}
+
+Outcome Evaluate(sim::World& world, const TaskSpec& task) {
+  const double period_s = world.options().control_period_s;
+  const int checks =
+      std::max(0, static_cast<int>(std::ceil(task.success.hold_s / period_s - 1e-9)));
+  Outcome out;
+  for (int k = 0;; ++k) {
+    const ConditionCheck check = CheckConditions(world, task.success);
+    out.measurements = check.measurements;
+    if (!check.ok) {
+      out.success = false;
+      out.held_s = k * period_s;
+      out.reason = check.reason + (k > 0 ? " (after holding " + Format(out.held_s) + " s)" : "");
+      return out;
+    }
+    if (k == checks) break;
+    world.AdvanceControlPeriod();
+  }
+  out.success = true;
+  out.held_s = checks * period_s;
+  return out;
+}
+
+}  // namespace odil::tasks

@@ -1,0 +1,124 @@
+// The success vocabulary measured on placed objects (analytic values), and "held for a time".
+
+#include "odil/tasks/evaluator.h"
+
+#include <gtest/gtest.h>
+
+#include "odil/geometry/so3.h"
+
+namespace odil::tasks {
+namespace {
+
+using geometry::Pose;
+
+// Object poses round-trip through MuJoCo's float64 state and quaternion normalisation.
+constexpr double kMeasureTolerance = 1e-9;
+
+class EvaluatorTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    task_ = new TaskSpec(LoadTask("insert_pencil"));
+    sim::WorldOptions options;
+    options.sensor_noise = false;
+    world_ = MakeWorld(*task_, options).release();
+  }
+  static void TearDownTestSuite() {
+    delete world_;
+    delete task_;
+  }
+  // Puts the pencil upright (tip down) so that its tip's end, the predicate's point, is at p_SQ
+  // in the sharpener's frame.
+  static void PlacePencilTip(const Eigen::Vector3d& p_SQ) {
+    const Pose X_RS = world_->ObjectPose("sharpener");
+    // The tip's end is (0, 0, -0.06) in the pencil's frame.
+    const Pose X_SP_upright = Pose::FromTranslation(p_SQ + Eigen::Vector3d(0.0, 0.0, 0.06));
+    world_->SetObjectPose("pencil", X_RS * X_SP_upright);
+  }
+  static TaskSpec* task_;
+  static sim::World* world_;
+};
+TaskSpec* EvaluatorTest::task_ = nullptr;
+sim::World* EvaluatorTest::world_ = nullptr;
+
+TEST_F(EvaluatorTest, InsideMeasuresTheDistanceOutsideTheRegion) {
+  world_->SetObjectPose("sharpener", Pose::FromTranslation(Eigen::Vector3d(0.42, 0.03, 0.05)));
+  const SuccessCondition& inside = task_->success.all[0];
+  ASSERT_EQ(inside.kind, ConditionKind::kInside);
+  const Eigen::Vector3d hole_centre = 0.5 * (inside.region_min + inside.region_max);
+
+  PlacePencilTip(hole_centre);
+  ConditionCheck check = CheckConditions(*world_, task_->success);
+  EXPECT_TRUE(check.ok) << check.reason;
+  EXPECT_NEAR(check.measurements[0].value, 0.0, kMeasureTolerance);
+
+  // 4 mm beyond the region's +x face.
+  PlacePencilTip(Eigen::Vector3d(inside.region_max.x() + 0.004, hole_centre.y(), hole_centre.z()));
+  check = CheckConditions(*world_, task_->success);
+  EXPECT_FALSE(check.ok);
+  EXPECT_NEAR(check.measurements[0].value, 0.004, kMeasureTolerance);
+  EXPECT_NE(check.reason.find("inside(pencil, sharpener)"), std::string::npos) << check.reason;
+
+  // Too shallow: 3 mm above the region's top.
+  PlacePencilTip(Eigen::Vector3d(hole_centre.x(), hole_centre.y(), inside.region_max.z() + 0.003));
+  check = CheckConditions(*world_, task_->success);
+  EXPECT_FALSE(check.ok);
+  EXPECT_NEAR(check.measurements[0].value, 0.003, kMeasureTolerance);
+}
+
+TEST_F(EvaluatorTest, AboveUprightNearApart) {
+  const double tilt_rad = 10.0 * M_PI / 180.0;
+  const Pose X_RS(geometry::ExpSO3(Eigen::Vector3d(tilt_rad, 0.0, 0.0)),
+                  Eigen::Vector3d(0.42, 0.03, 0.07));
+  world_->SetObjectPose("sharpener", X_RS);
+  world_->SetObjectPose("pencil", Pose::FromTranslation(Eigen::Vector3d(0.42, -0.1, 0.07)));
+
+  SuccessSpec spec;
+  SuccessCondition c;
+  c.kind = ConditionKind::kAbove;
+  c.a = {"sharpener", Eigen::Vector3d::Zero()};
+  c.height_m = 0.06;
+  spec.all.push_back(c);
+  c.kind = ConditionKind::kUpright;
+  c.max_tilt_rad = 8.0 * M_PI / 180.0;
+  spec.all.push_back(c);
+  c.kind = ConditionKind::kNear;
+  c.b = {"pencil", Eigen::Vector3d::Zero()};
+  c.distance_m = 0.14;
+  spec.all.push_back(c);
+  c.kind = ConditionKind::kApart;
+  spec.all.push_back(c);
+
+  ConditionCheck check = CheckConditions(*world_, spec);
+  ASSERT_EQ(check.measurements.size(), 4u);
+  EXPECT_NEAR(check.measurements[0].value, 0.07, kMeasureTolerance);
+  EXPECT_TRUE(check.measurements[0].ok);
+  EXPECT_NEAR(check.measurements[1].value, tilt_rad, kMeasureTolerance);
+  EXPECT_FALSE(check.measurements[1].ok);  // 10 deg > 8 deg.
+  EXPECT_NEAR(check.measurements[2].value, 0.13, kMeasureTolerance);
+  EXPECT_TRUE(check.measurements[2].ok);   // 13 cm <= 14 cm.
+  EXPECT_FALSE(check.measurements[3].ok);  // 13 cm < 14 cm.
+  EXPECT_FALSE(check.ok);
+
+  // A point fixed in the object: 5 cm along its (tilted) y axis.
+  spec.all.resize(1);
+  spec.all[0].a.p_OQ = Eigen::Vector3d(0.0, 0.05, 0.0);
+  check = CheckConditions(*world_, spec);
+  EXPECT_NEAR(check.measurements[0].value, 0.07 + 0.05 * std::sin(tilt_rad), kMeasureTolerance);
+}
+
+TEST_F(EvaluatorTest, HeldForATime) {
+  // The sharpener placed 5 cm up without support passes "above 4 cm" now, but falls below it
+  // within the first control period of the hold.
+  world_->SetObjectPose("sharpener", Pose::FromTranslation(Eigen::Vector3d(0.42, 0.03, 0.05)));
+  TaskSpec task = *task_;
+  task.success.all = {task_->success.all[1]};
+  ASSERT_EQ(task.success.all[0].kind, ConditionKind::kAbove);
+  ASSERT_TRUE(CheckConditions(*world_, task.success).ok);
+  const Outcome out = Evaluate(*world_, task);
+  EXPECT_FALSE(out.success);
+  EXPECT_LT(out.held_s, task.success.hold_s);
+  EXPECT_NE(out.reason.find("above(sharpener)"), std::string::npos) << out.reason;
+}
+
+}  // namespace
+}  // namespace odil::tasks
