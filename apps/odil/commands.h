@@ -8,5 +8,11 @@ namespace odil::app {
 void RegisterSimCommands(CLI::App& app);
 /// `odil bench kinematics` (apps/odil/bench_kinematics.cc).
 void RegisterBenchKinematics(CLI::App& bench);
+/// `odil bench matchers` (apps/odil/bench_matchers.cc).
+void RegisterBenchMatchers(CLI::App& bench);
+/// `odil bench realdata` (apps/odil/bench_realdata.cc).
+void RegisterBenchRealdata(CLI::App& bench);
+/// `odil pose` (apps/odil/pose_command.cc).
+void RegisterPoseCommand(CLI::App& app);
 
 }  // namespace odil::app
