@@ -43,7 +43,7 @@ set(ODIL_ASSET_DIR "${CMAKE_CURRENT_SOURCE_DIR}/assets")
 
 # Modules in dependency order: each may use only the ones listed before it.
 set(ODIL_MODULES geometry config camera robot kinematics planning perception estimation servo
-                 coordination demo sim tasks)
+                 coordination report demo sim tasks trial)
 foreach(module ${ODIL_MODULES})
   add_subdirectory(src/${module})
 endforeach()

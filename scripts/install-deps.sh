@@ -8,6 +8,7 @@ PACKAGES=(
   liborocos-kdl-dev liburdfdom-dev libompl-dev libfcl-dev libnlopt-dev libnlopt-cxx-dev
   libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libspdlog-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  libavformat-dev libavcodec-dev libswscale-dev libavutil-dev chromium
 )
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi

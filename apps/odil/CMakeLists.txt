@@ -8,7 +8,7 @@ add_executable(odil ${ODIL_APP_SOURCES})
 target_link_libraries(odil PRIVATE odil::sim odil::kinematics odil::perception odil::estimation
                                    odil::config CLI11::CLI11 nlohmann_json::nlohmann_json)
 # Modules that appear as they are built (each has sources only once someone writes them).
-foreach(module servo coordination demo tasks)
+foreach(module servo coordination demo tasks trial report)
   if(TARGET odil_${module})
     target_link_libraries(odil PRIVATE odil::${module})
   endif()

@@ -8,6 +8,8 @@ namespace odil::app {
 void RegisterSimCommands(CLI::App& app);
 /// `odil bench kinematics` (apps/odil/bench_kinematics.cc).
 void RegisterBenchKinematics(CLI::App& bench);
+/// `odil demo`, `odil run`, `odil tasks` (apps/odil/task_commands.cc).
+void RegisterTaskCommands(CLI::App& app);
 /// `odil bench matchers` (apps/odil/bench_matchers.cc).
 void RegisterBenchMatchers(CLI::App& bench);
 /// `odil bench realdata` (apps/odil/bench_realdata.cc).

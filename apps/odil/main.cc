@@ -31,6 +31,7 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", std::string("odil ") + ODIL_VERSION);
   app.require_subcommand(1);
   odil::app::RegisterSimCommands(app);
+  odil::app::RegisterTaskCommands(app);
   odil::app::RegisterPoseCommand(app);
   CLI::App* bench = app.add_subcommand("bench", "Benchmarks that print the paper's tables");
   bench->require_subcommand(1);

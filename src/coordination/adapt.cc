@@ -9,6 +9,7 @@
 #include <utility>
 
 #include "odil/coordination/arm_timeline.h"
+#include "odil/geometry/so3.h"
 #include "odil/planning/totg.h"
 
 namespace odil::coordination {
@@ -127,6 +128,8 @@ class Adapter {
   bool AdaptSpan(const ActSpan& span, std::vector<TimedJoints>* waypoints);
   bool AdaptCartesian(const ActSpan& span, const std::vector<double>& times,
                       std::vector<TimedJoints>* waypoints);
+  kinematics::IkResult ContinueOnBranch(Arm arm, const ArmJoints& q_start,
+                                        const Pose& X_RE_target) const;
   bool AdaptReplay(const ActSpan& span, const std::vector<double>& times,
                    std::vector<TimedJoints>* waypoints);
   bool MoveLinear(Arm arm, const Pose& X_RE_goal, double demo_t_s, const std::string& what);
@@ -499,9 +502,30 @@ bool Adapter::AdaptCartesian(const ActSpan& span, const std::vector<double>& tim
       seeds = {q_previous + (q_demo - q_demo_previous)};
     }
     kinematics::IkResult solution;
+    const double bound = options_.max_joint_step_rad +
+                         options_.branch_step_ratio * MaxAbs(q_demo - q_demo_previous);
+    auto within_bound = [&](const kinematics::IkResult& r) {
+      return r.ok() && (i == 0 || MaxAbs(r.q - q_previous) <= bound);
+    };
+    // First from the seeds alone (no random restarts: a restart lands on whichever branch it
+    // finds), then, if that fails or jumps, by a damped continuation from the previous
+    // solution, which cannot leave the branch. Near the wrist singularity (q6 ≈ 0) the exact
+    // solve from the seed can diverge although a nearby solution on the branch exists.
+    kinematics::IkOptions local = options_.ik;
+    local.max_restarts = 0;
     for (const ArmJoints& seed : seeds) {
-      solution = ik.Solve(X_RE, seed, options_.ik);
-      if (solution.ok()) break;
+      solution = ik.Solve(X_RE, seed, local);
+      if (within_bound(solution)) break;
+    }
+    if (!within_bound(solution) && i > 0) {
+      const kinematics::IkResult continued = ContinueOnBranch(arm, q_previous, X_RE);
+      if (within_bound(continued)) solution = continued;
+    }
+    if (!within_bound(solution) && i == 0) {
+      for (const ArmJoints& seed : seeds) {
+        solution = ik.Solve(X_RE, seed, options_.ik);  // With restarts: any branch will do.
+        if (solution.ok()) break;
+      }
     }
     std::ostringstream where;
     where << ArmName(arm) << " arm act at demo t = " << times[i] << " s, X_RE' = dX_RO X_RE at "
@@ -513,8 +537,6 @@ bool Adapter::AdaptCartesian(const ActSpan& span, const std::vector<double>& tim
     }
     if (i > 0) {
       const double step = MaxAbs(solution.q - q_previous);
-      const double bound = options_.max_joint_step_rad +
-                           options_.branch_step_ratio * MaxAbs(q_demo - q_demo_previous);
       if (step > bound) {
         std::ostringstream os;
         os << where.str() << ": the IK solution is " << step
@@ -528,6 +550,55 @@ bool Adapter::AdaptCartesian(const ActSpan& span, const std::vector<double>& tim
     q_demo_previous = q_demo;
   }
   return true;
+}
+
+// Damped least squares from q_start towards X_RE_target, every iteration a small joint step, so
+// the result stays on q_start's branch. Near a singularity the damping trades a residual in the
+// ill-conditioned direction for bounded joint motion (as the demonstrator did when it recorded
+// the path): the result counts as a solution when the residual is within
+// options_.continuation_tolerance_m / _rad, which are looser than the exact solver's.
+kinematics::IkResult Adapter::ContinueOnBranch(Arm arm, const ArmJoints& q_start,
+                                               const Pose& X_RE_target) const {
+  constexpr int kIterations = 200;
+  constexpr double kRotationWeightM = 0.1;  // m per rad, as the IK's task-space weighting.
+  constexpr double kDampingM = 0.005;
+  constexpr double kMaxIterationStepRad = 0.05;
+  const kinematics::ArmModel& arm_model = model(arm);
+  kinematics::IkResult result;
+  result.q = q_start;
+  Eigen::Matrix3d R_RE;
+  Eigen::Vector3d p_RE;
+  kinematics::ArmJacobian J;
+  double position_error_m = 0.0, rotation_error_rad = 0.0;
+  for (int k = 0; k < kIterations; ++k) {
+    arm_model.TcpPoseAndJacobian(result.q, &R_RE, &p_RE, &J);
+    geometry::Vector6d error;
+    error.head<3>() = X_RE_target.translation() - p_RE;
+    error.tail<3>() = geometry::LogSO3(Eigen::Matrix3d(X_RE_target.rotation_matrix() *
+                                                       R_RE.transpose()));
+    position_error_m = error.head<3>().norm();
+    rotation_error_rad = error.tail<3>().norm();
+    if (position_error_m < options_.ik.position_tolerance_m &&
+        rotation_error_rad < options_.ik.rotation_tolerance_rad) {
+      break;
+    }
+    error.tail<3>() *= kRotationWeightM;
+    J.bottomRows<3>() *= kRotationWeightM;
+    const Eigen::Matrix<double, 6, 6> JJt =
+        J * J.transpose() + kDampingM * kDampingM * Eigen::Matrix<double, 6, 6>::Identity();
+    ArmJoints dq = J.transpose() * JJt.ldlt().solve(error);
+    const double largest = dq.cwiseAbs().maxCoeff();
+    if (largest > kMaxIterationStepRad) dq *= kMaxIterationStepRad / largest;
+    result.q = arm_model.ClampToLimits(result.q + dq);
+  }
+  result.position_error_m = position_error_m;
+  result.rotation_error_rad = rotation_error_rad;
+  result.status = position_error_m <= options_.continuation_tolerance_m &&
+                          rotation_error_rad <= options_.continuation_tolerance_rad
+                      ? kinematics::IkStatus::kSuccess
+                      : kinematics::IkStatus::kNoSolution;
+  if (!result.ok()) result.message = "damped continuation did not converge";
+  return result;
 }
 
 // Joint-space replay (Rearrange-Act, Rearrange-Rearrange): the object is back at its demo
@@ -696,6 +767,10 @@ void AdaptOptions::Validate() const {
   };
   require(std::isfinite(sample_period_s) && sample_period_s > 0.0 && sample_period_s <= 1.0,
           "sample_period_s must be within (0, 1] s");
+  require(continuation_tolerance_m > 0.0 && continuation_tolerance_m < 0.01,
+          "continuation_tolerance_m must be within (0, 0.01) m");
+  require(continuation_tolerance_rad > 0.0 && continuation_tolerance_rad < 0.1,
+          "continuation_tolerance_rad must be within (0, 0.1) rad");
   require(std::isfinite(branch_step_ratio) && branch_step_ratio >= 1.0,
           "branch_step_ratio must be finite and >= 1 (an adapted step may match the demo's)");
   require(std::isfinite(max_joint_step_rad) && max_joint_step_rad > 0.0,

@@ -1,5 +1,7 @@
 #include "odil/perception/global_registration.h"
 
+
+#include <open3d/geometry/KDTreeFlann.h>
 #include <open3d/geometry/KDTreeSearchParam.h>
 #include <open3d/geometry/PointCloud.h>
 #include <open3d/pipelines/registration/ColoredICP.h>
@@ -19,6 +21,7 @@
 #include <utility>
 
 #include "odil/camera/point_cloud.h"
+#include "odil/geometry/ransac.h"
 #include "open3d_convert.h"
 
 namespace odil::perception {
@@ -64,8 +67,36 @@ std::shared_ptr<O3dCloud> Thin(const O3dCloud& cloud, const GlobalRegistrationOp
 }
 
 std::shared_ptr<reg::Feature> Fpfh(const O3dCloud& cloud, const GlobalRegistrationOptions& o) {
-  return reg::ComputeFPFHFeature(
+  std::shared_ptr<reg::Feature> fpfh = reg::ComputeFPFHFeature(
       cloud, open3d::geometry::KDTreeSearchParamHybrid(o.fpfh_radius_m, o.fpfh_max_neighbors));
+  // A point without neighbours (or with a degenerate normal) gets a non-finite histogram; its
+  // matches then feed NaNs to Open3D's RANSAC, whose Umeyama SVD aborts on an assertion in
+  // Debian's build of Open3D 0.16 (seen on lift_rack). A zero histogram matches nothing well.
+  fpfh->data_ = fpfh->data_.unaryExpr([](double v) { return std::isfinite(v) ? v : 0.0; });
+  return fpfh;
+}
+
+// Mutual nearest neighbours between two FPFH sets (columns are features): (demo index, live
+// index) pairs.
+std::vector<std::pair<int, int>> MutualFeatureMatches(const reg::Feature& a, const reg::Feature& b) {
+  std::vector<std::pair<int, int>> pairs;
+  if (a.Num() == 0 || b.Num() == 0) return pairs;
+  const open3d::geometry::KDTreeFlann tree_a(a), tree_b(b);
+  std::vector<int> index(1);
+  std::vector<double> distance2(1);
+  std::vector<int> b_to_a(static_cast<std::size_t>(b.Num()), -1);
+  for (int j = 0; j < static_cast<int>(b.Num()); ++j) {
+    if (tree_a.SearchKNN(Eigen::VectorXd(b.data_.col(j)), 1, index, distance2) > 0) {
+      b_to_a[static_cast<std::size_t>(j)] = index[0];
+    }
+  }
+  for (int i = 0; i < static_cast<int>(a.Num()); ++i) {
+    if (tree_b.SearchKNN(Eigen::VectorXd(a.data_.col(i)), 1, index, distance2) > 0 &&
+        b_to_a[static_cast<std::size_t>(index[0])] == i) {
+      pairs.emplace_back(i, index[0]);
+    }
+  }
+  return pairs;
 }
 
 // Mean over the RGB channels of the normalised cross-correlation of corresponding colours: 1
@@ -394,20 +425,28 @@ RegistrationResult GlobalRegistration::Register(const camera::RgbdFrame& live,
     }
     r.timings.fgr_ms = w.ElapsedMs();
   }
+  // RANSAC on FPFH correspondences with our own RansacKabsch (geometry/ransac.h), not Open3D's
+  // RegistrationRANSACBasedOnFeatureMatching: Debian's Open3D 0.16 is built with assertions on
+  // and aborts inside its Umeyama SVD on some inputs (seen on lift_rack), which no exception
+  // handler can catch. Correspondences: mutual nearest neighbours in FPFH space.
   if (o.use_ransac) {
     Stopwatch w;
-    const reg::CorrespondenceCheckerBasedOnEdgeLength edge(o.ransac_edge_similarity);
-    const reg::CorrespondenceCheckerBasedOnDistance distance(o.ransac_max_correspondence_m);
-    const std::vector<std::reference_wrapper<const reg::CorrespondenceChecker>> checkers = {
-        edge, distance};
-    try {
-      const reg::RegistrationResult g = reg::RegistrationRANSACBasedOnFeatureMatching(
-          *impl_->demo_coarse, *target_coarse, *impl_->demo_fpfh, *target_fpfh, true,
-          o.ransac_max_correspondence_m, reg::TransformationEstimationPointToPoint(false), 3,
-          checkers, reg::RANSACConvergenceCriteria(o.ransac_max_iterations, o.ransac_confidence));
-      global.emplace_back(HypothesisSource::kRansac, g.transformation_);
-    } catch (const std::exception&) {
-      // As for FGR.
+    const std::vector<std::pair<int, int>> pairs =
+        MutualFeatureMatches(*impl_->demo_fpfh, *target_fpfh);
+    if (pairs.size() >= 9) {
+      std::vector<Eigen::Vector3d> p_demo, p_live;
+      for (const auto& [i, j] : pairs) {
+        p_demo.push_back(impl_->demo_coarse->points_[static_cast<std::size_t>(i)]);
+        p_live.push_back(target_coarse->points_[static_cast<std::size_t>(j)]);
+      }
+      geometry::RansacOptions ransac;
+      ransac.inlier_threshold_m = o.ransac_max_correspondence_m;
+      ransac.confidence = o.ransac_confidence;
+      ransac.max_iterations = o.ransac_max_iterations;
+      ransac.min_inliers = 3;
+      const geometry::RansacResult g =
+          geometry::RansacKabsch(p_demo, p_live, std::vector<double>(pairs.size(), 1.0), ransac);
+      if (g.ok()) global.emplace_back(HypothesisSource::kRansac, g.X_BA.matrix());
     }
     r.timings.ransac_ms = w.ElapsedMs();
   }

@@ -165,10 +165,12 @@ struct CollisionModel::Impl {
     return result.isCollision();
   }
 
-  bool SelfCollision(CollisionPair* pair) const {
+  /// moving_arm < 0: every pair; otherwise only pairs with a shape of that arm.
+  bool SelfCollision(CollisionPair* pair, int moving_arm = -1) const {
     for (std::size_t i = 0; i < shapes.size(); ++i) {
       for (std::size_t j = i + 1; j < shapes.size(); ++j) {
         if (disabled[i][j]) continue;
+        if (moving_arm >= 0 && shapes[i].arm != moving_arm && shapes[j].arm != moving_arm) continue;
         if (Collide(*shapes[i].object, *shapes[j].object)) {
           if (pair) *pair = {shapes[i].name, shapes[j].name};
           return true;
@@ -178,8 +180,9 @@ struct CollisionModel::Impl {
     return false;
   }
 
-  bool ObstacleCollision(CollisionPair* pair) const {
+  bool ObstacleCollision(CollisionPair* pair, int moving_arm = -1) const {
     for (const RobotShape& s : shapes) {
+      if (moving_arm >= 0 && s.arm != moving_arm) continue;
       for (const auto& [name, obstacle] : obstacles) {
         if (s.arm >= 0 && s.gripper && allowed_gripper_contacts.count({s.arm, name})) continue;
         if (Collide(*s.object, *obstacle)) {
@@ -192,7 +195,10 @@ struct CollisionModel::Impl {
   }
 
   // Pairs that always touch (adjacent links, the shoulders on the torso, the gripper parts on
-  // link 7) or already touch at the home pose are never checked.
+  // link 7) or already touch at the home pose are never checked. Links two apart on one arm are
+  // not checked either: they share the short link between them (YuMi's links 3 and 5 are
+  // ~10 cm), so their capsules overlap at folded elbows and wrists that the real arm reaches
+  // without contact (seen: the adapted lift_rack grasp refused for left/link2 / left/link4).
   void DisableStructuralPairs() {
     const std::size_t n = shapes.size();
     disabled.assign(n, std::vector<bool>(n, false));
@@ -203,7 +209,7 @@ struct CollisionModel::Impl {
         const RobotShape& b = shapes[j];
         bool skip = false;
         if (a.arm >= 0 && a.arm == b.arm)
-          skip = std::abs(a.link - b.link) <= 1 || (a.gripper && b.gripper);
+          skip = std::abs(a.link - b.link) <= 2 || (a.gripper && b.gripper);
         if (a.arm < 0 || b.arm < 0) skip = std::max(a.link, b.link) <= 2;
         if (!skip) skip = Collide(*a.object, *b.object);
         disabled[i][j] = disabled[j][i] = skip;
@@ -262,6 +268,13 @@ bool CollisionModel::InCollision(const robot::ArmJoints& q_left, const robot::Ar
                                  CollisionPair* pair) const {
   impl_->Place(q_left, q_right);
   return impl_->SelfCollision(pair) || impl_->ObstacleCollision(pair);
+}
+
+bool CollisionModel::InCollisionFor(Arm moving, const robot::ArmJoints& q_left,
+                                    const robot::ArmJoints& q_right, CollisionPair* pair) const {
+  impl_->Place(q_left, q_right);
+  const int arm = robot::Index(moving);
+  return impl_->SelfCollision(pair, arm) || impl_->ObstacleCollision(pair, arm);
 }
 
 std::vector<std::string> CollisionModel::RobotShapeNames() const {

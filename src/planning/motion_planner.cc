@@ -67,8 +67,9 @@ bool MotionPlanner::Valid(Arm arm, const ArmJoints& q, const ArmJoints& q_other,
     if (pair) *pair = {std::string(robot::ToString(arm)) + " joint limits", ""};
     return false;
   }
-  return arm == Arm::kLeft ? !model_->InCollision(q, q_other, pair)
-                           : !model_->InCollision(q_other, q, pair);
+  // The other arm stands still: only contacts of the moving arm can change (InCollisionFor).
+  return arm == Arm::kLeft ? !model_->InCollisionFor(arm, q, q_other, pair)
+                           : !model_->InCollisionFor(arm, q_other, q, pair);
 }
 
 bool MotionPlanner::SegmentValid(Arm arm, const ArmJoints& a, const ArmJoints& b,

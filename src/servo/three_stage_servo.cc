@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 
@@ -348,6 +349,7 @@ void ThreeStageServo::EnterStage3(StepRecord* record) {
   stage_ = Stage::kStage3;
   stage3_failures_ = 0;
   stage3_errors_.clear();
+  last_raw_theta_u_.reset();
   bidirectional_ = false;
   homography_->Reset();
   record->event = "stage 3: posterior relative pose small";
@@ -371,13 +373,19 @@ void ThreeStageServo::Stage3(const StepInputs& in, const Pose& X_RE, StepRecord*
   } else if (h.num_inliers < options_.stage3_min_inlier_ratio * h.num_unidirectional) {
     refusal = "only " + std::to_string(h.num_inliers) + " of " +
               std::to_string(h.num_unidirectional) + " matches are homography inliers";
-  } else if (!stage3_errors_.empty() &&
-             (h.e.tail<3>() - stage3_errors_.back().tail<3>()).norm() >
-                 options_.stage3_max_rotation_jump_rad) {
-    refusal = Format("θu jumped by %.3f rad (limit %.3f)",
-                     (h.e.tail<3>() - stage3_errors_.back().tail<3>()).norm(),
-                     options_.stage3_max_rotation_jump_rad);
+  } else if (!stage3_errors_.empty()) {
+    // Consistent with the last used frame, or with the previous raw estimate (so that one wrong
+    // frame that was used cannot lock out every correct one after it).
+    const double jump_used = (h.e.tail<3>() - stage3_errors_.back().tail<3>()).norm();
+    const double jump_raw = last_raw_theta_u_
+                                ? (h.e.tail<3>() - *last_raw_theta_u_).norm()
+                                : std::numeric_limits<double>::infinity();
+    if (std::min(jump_used, jump_raw) > options_.stage3_max_rotation_jump_rad) {
+      refusal = Format("θu jumped by %.3f rad (limit %.3f)", std::min(jump_used, jump_raw),
+                       options_.stage3_max_rotation_jump_rad);
+    }
   }
+  if (h.ok()) last_raw_theta_u_ = h.e.tail<3>();
   if (!refusal.empty()) {
     // Occlusion, a bad frame or a wrong plane: hold still and wait (Section IV-B: the
     // controller "occasionally recovered from these situations over time"); fall back to

@@ -71,6 +71,11 @@ struct AdaptOptions {
   /// Few restarts (5): a restart from a random configuration usually lands on another
   /// branch, which the step bound below refuses anyway, and an unsolvable pose stays cheap.
   kinematics::IkOptions ik = DefaultTrackingIkOptions();
+  /// Where the exact IK from the branch seed fails or jumps (near the wrist singularity), a
+  /// damped continuation from the previous waypoint is accepted within these: 0.5 mm / 0.5° is
+  /// below the tasks' clearances (2 mm) and the servo's own error.
+  double continuation_tolerance_m = 5e-4;
+  double continuation_tolerance_rad = 0.0087;
   /// Branch-jump test between consecutive act waypoints: the adapted step (max over joints)
   /// may exceed the demo's step by at most this factor plus max_joint_step_rad. IK seeded from
   /// the previous waypoint stays on its branch with steps close to the demo's; an elbow or

@@ -61,6 +61,12 @@ class CollisionModel {
   /// found is written to *pair if not null.
   bool InCollision(const robot::ArmJoints& q_left, const robot::ArmJoints& q_right,
                    CollisionPair* pair = nullptr) const;
+  /// As InCollision, but only pairs that involve `moving` arm's shapes count: when one arm plans
+  /// while the other stands still, contacts within the standing arm (its capsules can overlap
+  /// at folded elbows, where the real links do not touch) or between it and the obstacles
+  /// cannot change and must not make every plan's start invalid.
+  bool InCollisionFor(robot::Arm moving, const robot::ArmJoints& q_left,
+                      const robot::ArmJoints& q_right, CollisionPair* pair = nullptr) const;
 
   /// Names of the robot shapes, for tests ("left/link3", "right/finger_a", "torso", ...).
   std::vector<std::string> RobotShapeNames() const;

@@ -105,15 +105,23 @@ struct ThreeStageServoOptions {
   int max_consecutive_rejections = 5;
 
   // --- Stage 3 (2.5-D) ---
-  /// Gain, saturation and the convergence thresholds on e (|ρm - m*| < 0.002 normalized, i.e.
-  /// 0.5 mm at Z* = 25 cm, and |θu| < 0.2°), which must hold for converge_window steps.
-  TwoHalfDLawOptions law;
+  /// Gain, saturation and the convergence thresholds on e.
+  TwoHalfDLawOptions law = [] {
+    // Converged at |e_ν| < 0.004 (1 mm at Z* = 25 cm) and |θu| < 0.35°, on the mean of
+    // converge_window frames: single homographies of the small task objects scatter by ~0.5° in
+    // θu and ~0.003 in e_ν (measured in simulation on lift_rack), so the law's own 0.002 / 0.2°
+    // were below the noise floor and stage 3 idled at ~1 mm until the timeout.
+    TwoHalfDLawOptions o;
+    o.converged_translation = 0.004;
+    o.converged_rotation_rad = 0.006;
+    return o;
+  }();
   // Bi-directional filtering (bottleneck mask applied to the live image) starts once e is
   // below homography.bidirectional_max_* (perception::BidirectionalFilteringApplies).
   /// Converged when the mean of e over the last converge_window valid frames meets the law's
   /// thresholds: single frames scatter by ~0.5° in θu (SIFT keypoint noise on the D405 images),
-  /// the mean of 5 by ~0.2°.
-  int converge_window = 5;
+  /// the mean of 10 by ~0.15°.
+  int converge_window = 10;
   /// A homography is not used (counted as a failed frame; the arm holds) when fewer than this
   /// fraction of the mask-filtered matches are inliers, or when its θu differs from the last
   /// used frame's by more than stage3_max_rotation_jump_rad: the object is static and the arm
@@ -140,7 +148,15 @@ struct ThreeStageServoOptions {
   perception::ClusterSegmenterOptions segmenter;
   perception::GlobalRegistrationOptions registration;
   perception::WristPoseEstimatorOptions wrist;
-  perception::HomographyEstimatorOptions homography;
+  /// ρ from H's scale, not from the depth images (the paper's Eq. 5 uses depth): on the small
+  /// task objects of the simulated tasks, the reference point m* often sits near a depth edge
+  /// and ρ_depth was off by ~3 % (measured on insert_pencil: e's ρ - 1 jumped to 0.03 while the
+  /// homography's own ρ agreed with the approach), which the law turns into millimetres.
+  perception::HomographyEstimatorOptions homography = [] {
+    perception::HomographyEstimatorOptions o;
+    o.rho_from_depth = false;
+    return o;
+  }();
 
   /// Throws std::invalid_argument naming the bad field.
   void Validate() const;
@@ -215,6 +231,7 @@ class ThreeStageServo final : public VisualServo {
   int stage3_small_steps_ = 0;
   int stage3_failures_ = 0;
   std::deque<geometry::Vector6d> stage3_errors_;  ///< e of the last used frames.
+  std::optional<Eigen::Vector3d> last_raw_theta_u_;  ///< θu of the last homography, used or not.
   bool bidirectional_ = false;
   double last_step_t_s_ = -1.0;
   double last_global_check_t_s_ = -1e9;

@@ -64,6 +64,35 @@ TEST_F(CollisionModelTest, ArmsCollideWhenTheyMeet) {
   EXPECT_TRUE(left_and_right) << pair.a << " / " << pair.b;
 }
 
+TEST_F(CollisionModelTest, OnlyTheMovingArmsContactsCountForIt) {
+  // Random right-arm configurations until one collides with itself only (e.g. a folded elbow):
+  // that contact blocks nothing the left arm does, so InCollisionFor(left) ignores it, while
+  // InCollisionFor(right) and InCollision report it.
+  std::mt19937_64 rng(5);
+  const kinematics::ArmModel& right = model_.arm_model(Arm::kRight);
+  int found = 0;
+  for (int trial = 0; trial < 20000 && found < 3; ++trial) {
+    ArmJoints q;
+    for (int i = 0; i < robot::kArmDof; ++i) {
+      q[i] = std::uniform_real_distribution<double>(right.lower_limits()[i],
+                                                    right.upper_limits()[i])(rng);
+    }
+    CollisionPair pair;
+    if (!model_.InCollision(Home(Arm::kLeft), q, &pair)) continue;
+    if (pair.a.rfind("right/", 0) != 0 || pair.b.rfind("right/", 0) != 0) continue;
+    ++found;
+    EXPECT_FALSE(model_.InCollisionFor(Arm::kLeft, Home(Arm::kLeft), q, &pair))
+        << pair.a << " / " << pair.b;
+    EXPECT_TRUE(model_.InCollisionFor(Arm::kRight, Home(Arm::kLeft), q));
+  }
+  EXPECT_EQ(found, 3) << "no right-arm self-collision found to test with";
+  // Contacts between the arms count for either arm.
+  const Eigen::Vector3d p_left = model_.arm_model(Arm::kLeft).TcpPose(Home(Arm::kLeft)).translation();
+  const ArmJoints q_meet = Reach(model_, Arm::kRight, Home(Arm::kRight), p_left);
+  EXPECT_TRUE(model_.InCollisionFor(Arm::kLeft, Home(Arm::kLeft), q_meet));
+  EXPECT_TRUE(model_.InCollisionFor(Arm::kRight, Home(Arm::kLeft), q_meet));
+}
+
 TEST_F(CollisionModelTest, AllowedGripperContact) {
   const geometry::Pose X_RE = model_.arm_model(Arm::kRight).TcpPose(Home(Arm::kRight));
   model_.SetBox({"part", X_RE, Eigen::Vector3d(0.01, 0.01, 0.01)});  // Between the pads.

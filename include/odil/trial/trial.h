@@ -1,0 +1,105 @@
+#pragma once
+// One test trial of a task, end to end (paper Sections III-B to IV-B): a fresh simulated world,
+// the task's objects placed by the test condition (seeded), a visual servo (ODIL's 3-VS or a
+// baseline) bringing the servo arm back to the bottleneck from the recorded demonstration alone,
+// the demonstrated coordinated trajectory adapted by the estimated dX_RO (Eq. 1) and executed,
+// and the evaluator's verdict.
+//
+// The controller side (servo, adaptation, execution) sees only robot::Robot / robot::RgbdCamera
+// and the demo. Ground truth is read here only for set-up (placing objects, the baselines'
+// start near the bottleneck, as the paper placed them by hand) and for the evaluation.
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "odil/coordination/adapt.h"
+#include "odil/demo/demonstration.h"
+#include "odil/servo/servo_runner.h"
+#include "odil/servo/three_stage_servo.h"
+#include "odil/sim/world.h"
+#include "odil/tasks/evaluator.h"
+#include "odil/tasks/task_spec.h"
+#include "odil/tasks/test_placement.h"
+
+namespace odil::trial {
+
+/// The visual servo of a trial: ODIL or one of the paper's baselines (docs/baselines.md).
+enum class Method { kOdil, kFgrIcp, kDinoBot, kRoboTap };
+const char* ToString(Method method);
+/// "odil", "fgr_icp", "dinobot", "robotap"; throws std::invalid_argument otherwise.
+Method MethodFromString(const std::string& name);
+
+struct TrialOptions {
+  tasks::Condition condition = tasks::Condition::k4Dof;
+  Method method = Method::kOdil;
+  /// Seeds the placement and the world (sensor noise, calibration error direction).
+  std::uint64_t seed = 0;
+  sim::WorldOptions world;  ///< Its seed is replaced by `seed`.
+  servo::ThreeStageServoOptions servo;
+  coordination::AdaptOptions adapt;
+  /// The wrist-only baselines start this far above the true test bottleneck (m), as the paper
+  /// placed them by hand ("approximately 10 cm above the bottleneck").
+  double baseline_start_height_m = 0.10;
+  /// Keep every captured frame's RGB (for a video); memory grows by ~1.2 MB per frame.
+  bool keep_frames = false;
+  const std::atomic<bool>* stop = nullptr;  ///< Set to interrupt (Ctrl-C).
+};
+
+/// A captured frame kept for the report: RGB plus what the controller used it for.
+struct KeyFrame {
+  std::string label;  ///< "global_final", "wrist_final", ...
+  cv::Mat rgb;        ///< CV_8UC3, RGB order.
+};
+
+/// Per-step frames for the video: both cameras at one step.
+struct VideoFrame {
+  double t_s = 0.0;
+  std::string stage;
+  cv::Mat global_rgb, wrist_rgb;  ///< May be empty (not captured that step).
+};
+
+struct TrialResult {
+  std::string task;
+  Method method = Method::kOdil;
+  tasks::Condition condition = tasks::Condition::k4Dof;
+  std::uint64_t seed = 0;
+  bool success = false;
+  /// "servo", "adapt", "execute", "task" or "" (success / interrupted); and why.
+  std::string failure_stage;
+  std::string failure_reason;
+  bool interrupted = false;
+
+  tasks::TestPlacement placement;
+  servo::ServoRunResult servo;
+  /// Evaluator: the true TCP pose when the servo stopped vs the true test bottleneck.
+  double servo_error_m = 0.0;
+  double servo_error_rad = 0.0;
+  /// The servo's dX_RO (Eq. 1) vs the true one (task object's pose change).
+  double dX_RO_error_m = 0.0;
+  double dX_RO_error_rad = 0.0;
+  coordination::AdaptStatus adapt_status = coordination::AdaptStatus::kInvalidInput;
+  std::vector<coordination::Phase> phases;
+  double execution_s = 0.0;  ///< Robot time of the replay.
+  tasks::Outcome outcome;
+  double wall_s = 0.0;  ///< The whole trial, set-up included.
+  std::vector<KeyFrame> key_frames;
+  std::vector<VideoFrame> video;
+};
+
+/// Progress: a short line per notable moment ("stage 2 at 3.1 s", "executing 12.0 s", ...).
+using TrialProgress = std::function<void(const std::string& what)>;
+
+/// Runs one trial. Throws config::ConfigError / std::invalid_argument only for bad inputs (a
+/// demo that does not belong to the task, options out of range); everything that can go wrong
+/// in the trial itself is in the result.
+TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& task,
+                     const TrialOptions& options, const TrialProgress& progress = nullptr);
+
+/// The servo's view of a demonstration (what ThreeStageServo and the baselines are built from).
+servo::BottleneckViews ViewsFromDemo(const demo::Demonstration& demo);
+
+}  // namespace odil::trial

@@ -1,0 +1,287 @@
+#include "odil/trial/trial.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <stdexcept>
+
+#include "odil/kinematics/arm_model.h"
+#include "odil/servo/dinobot_servo.h"
+#include "odil/servo/global_open_loop_servo.h"
+#include "odil/servo/robotap_servo.h"
+#include "odil/sim/sim_robot.h"
+#include "odil/tasks/demonstrator.h"
+
+namespace odil::trial {
+namespace {
+
+using geometry::Pose;
+constexpr int kGlobalCamera = 0;  // sim::World's camera order (docs/scenes.md).
+constexpr int kWristCamera = 1;
+
+double SecondsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+/// Linear interpolation of one arm's joints (and gripper command) of `trajectory` at t_s,
+/// clamped to its ends.
+struct Sample {
+  robot::ArmJoints q;
+  double opening_m = 0.0;
+  double force_n = 0.0;
+};
+Sample At(const coordination::JointTrajectory& trajectory, robot::Arm arm, double t_s) {
+  const int a = robot::Index(arm);
+  const std::vector<double>& t = trajectory.t_s;
+  if (t_s <= t.front()) {
+    return {trajectory.q_rad[a].front(), trajectory.gripper_opening_m[a].front(),
+            trajectory.gripper_force_n[a].front()};
+  }
+  if (t_s >= t.back()) {
+    return {trajectory.q_rad[a].back(), trajectory.gripper_opening_m[a].back(),
+            trajectory.gripper_force_n[a].back()};
+  }
+  const std::size_t i =
+      static_cast<std::size_t>(std::upper_bound(t.begin(), t.end(), t_s) - t.begin()) - 1;
+  const double s = (t_s - t[i]) / (t[i + 1] - t[i]);
+  // Gripper commands are steps (a command holds until the next sample), joints interpolate.
+  return {trajectory.q_rad[a][i] + s * (trajectory.q_rad[a][i + 1] - trajectory.q_rad[a][i]),
+          trajectory.gripper_opening_m[a][i], trajectory.gripper_force_n[a][i]};
+}
+
+/// Plays the adapted trajectory through the robot interface at its control period: at each
+/// tick the joint target is the trajectory one period ahead (the robot interpolates towards it
+/// over the period), the gripper command the current one.
+double Execute(robot::Robot& robot, const coordination::JointTrajectory& trajectory,
+               const std::atomic<bool>* stop) {
+  const double period_s = robot.control_period_s();
+  const double t0_s = robot.ReadJointState().stamp_s;
+  double t_s = 0.0;
+  std::array<double, robot::kNumArms> last_opening{-1.0, -1.0};
+  std::array<double, robot::kNumArms> last_force{-1.0, -1.0};
+  while (t_s < trajectory.duration_s() + period_s) {
+    if (stop != nullptr && stop->load()) {
+      robot.Stop();
+      break;
+    }
+    for (robot::Arm arm : {robot::Arm::kLeft, robot::Arm::kRight}) {
+      const int a = robot::Index(arm);
+      robot.CommandJointTargets(arm, At(trajectory, arm, t_s + period_s).q);
+      const Sample now = At(trajectory, arm, t_s);
+      if (now.opening_m != last_opening[a] || now.force_n != last_force[a]) {
+        robot.CommandGripper(arm, now.opening_m, now.force_n);
+        last_opening[a] = now.opening_m;
+        last_force[a] = now.force_n;
+      }
+    }
+    robot.WaitForNextPeriod();
+    t_s += period_s;
+  }
+  return robot.ReadJointState().stamp_s - t0_s;
+}
+
+std::unique_ptr<servo::VisualServo> MakeServo(Method method, const servo::BottleneckViews& views,
+                                              const kinematics::ArmModel& model,
+                                              const TrialOptions& options) {
+  servo::ThreeStageServoOptions servo_options = options.servo;
+  servo_options.six_dof = options.condition == tasks::Condition::k6DofPlus;
+  switch (method) {
+    case Method::kOdil:
+      return std::make_unique<servo::ThreeStageServo>(views, model, servo_options);
+    case Method::kFgrIcp: {
+      servo::GlobalOpenLoopServoOptions o;
+      o.six_dof = servo_options.six_dof;
+      return std::make_unique<servo::GlobalOpenLoopServo>(views, model, o);
+    }
+    case Method::kDinoBot: {
+      servo::DinoBotServoOptions o;
+      o.six_dof = servo_options.six_dof;
+      return std::make_unique<servo::DinoBotServo>(views, model, o);
+    }
+    case Method::kRoboTap: {
+      servo::RoboTapServoOptions o;
+      o.six_dof = servo_options.six_dof;
+      return std::make_unique<servo::RoboTapServo>(views, model, o);
+    }
+  }
+  throw std::invalid_argument("unknown method");
+}
+
+}  // namespace
+
+const char* ToString(Method method) {
+  switch (method) {
+    case Method::kOdil: return "odil";
+    case Method::kFgrIcp: return "fgr_icp";
+    case Method::kDinoBot: return "dinobot";
+    case Method::kRoboTap: return "robotap";
+  }
+  return "?";
+}
+
+Method MethodFromString(const std::string& name) {
+  for (Method m : {Method::kOdil, Method::kFgrIcp, Method::kDinoBot, Method::kRoboTap}) {
+    if (name == ToString(m)) return m;
+  }
+  throw std::invalid_argument("unknown method '" + name +
+                              "' (expected odil, fgr_icp, dinobot or robotap)");
+}
+
+servo::BottleneckViews ViewsFromDemo(const demo::Demonstration& demo) {
+  servo::BottleneckViews views;
+  views.servo_arm = demo.servo_arm;
+  views.X_RB = demo.X_RB;
+  views.global_frame = demo.global.frame;
+  views.global_mask = demo.global.mask;
+  views.X_RCg = demo.global.X_extrinsics;
+  views.wrist_frame = demo.wrist.frame;
+  views.wrist_mask = demo.wrist.mask;
+  views.X_ECw = demo.wrist.X_extrinsics;
+  return views;
+}
+
+TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& task,
+                     const TrialOptions& options, const TrialProgress& progress) {
+  const auto wall_start = std::chrono::steady_clock::now();
+  auto say = [&](const std::string& what) {
+    if (progress) progress(what);
+  };
+  if (demo.task != task.name) {
+    throw std::invalid_argument("the demonstration was recorded for task '" + demo.task +
+                                "', not '" + task.name + "'");
+  }
+  if (demo.servo_arm != task.servo_arm) {
+    throw std::invalid_argument("the demonstration's servo arm differs from the task's");
+  }
+  TrialResult result;
+  result.task = task.name;
+  result.method = options.method;
+  result.condition = options.condition;
+  result.seed = options.seed;
+
+  // --- Set-up (ground truth allowed: this is the experimenter placing things) -------------
+  sim::WorldOptions world_options = options.world;
+  world_options.seed = options.seed;
+  std::unique_ptr<sim::World> world = tasks::MakeWorld(task, world_options);
+  const Pose X_RO_demo = world->ObjectPose(task.task_object);  // As in the demo's world.
+  result.placement = tasks::SampleTestPlacement(task, options.condition, options.seed);
+  tasks::ApplyTestPlacement(*world, result.placement);
+  const Pose X_RO_test = world->ObjectPose(task.task_object);
+  const Pose X_RBt_true = tasks::TrueTestBottleneck(X_RO_demo, X_RO_test, demo.X_RB);
+  const robot::Arm arm = task.servo_arm;
+  if (options.method == Method::kDinoBot || options.method == Method::kRoboTap) {
+    const Pose X_RE_start(X_RBt_true.rotation(),
+                          X_RBt_true.translation() +
+                              Eigen::Vector3d(0.0, 0.0, options.baseline_start_height_m));
+    std::string why;
+    if (!tasks::MoveTcpLinear(*world, arm, X_RE_start, 0.1, 0.5, &why)) {
+      result.failure_stage = "setup";
+      result.failure_reason = "cannot place the arm above the bottleneck: " + why;
+      result.wall_s = SecondsSince(wall_start);
+      return result;
+    }
+  }
+  say("set up: " + std::string(tasks::ToString(options.condition)) + ", object turned by " +
+      std::to_string(static_cast<int>(std::lround(result.placement.yaw_rad * 180.0 / M_PI))) +
+      " deg");
+
+  // --- Servo (controller side: interfaces and the demo only) ------------------------------
+  const kinematics::ArmModel model =
+      kinematics::ArmModel::FromDescription(world->robot_description(), arm);
+  std::unique_ptr<servo::VisualServo> servo = MakeServo(options.method, ViewsFromDemo(demo),
+                                                        model, options);
+  sim::SimRobot robot(world.get());
+  sim::SimCamera global(world.get(), kGlobalCamera);
+  sim::SimCamera wrist(world.get(), kWristCamera);
+  servo::ServoRunOptions run_options;
+  run_options.stop = options.stop;
+  servo::Stage last_stage = servo::Stage::kFailed;
+  cv::Mat last_global, last_wrist;
+  run_options.on_step = [&](const servo::StepRecord& record, const camera::RgbdFrame* g,
+                            const camera::RgbdFrame* w) {
+    if (record.stage != last_stage) {
+      say(std::string(servo::ToString(record.stage)) + " at " +
+          std::to_string(record.t_s).substr(0, 5) + " s" +
+          (record.event.empty() ? "" : ": " + record.event));
+      last_stage = record.stage;
+    }
+    if (g != nullptr) last_global = g->rgb;
+    if (w != nullptr) last_wrist = w->rgb;
+    if (options.keep_frames) {
+      result.video.push_back({record.t_s, servo::ToString(record.stage),
+                              g != nullptr ? g->rgb.clone() : cv::Mat(),
+                              w != nullptr ? w->rgb.clone() : cv::Mat()});
+    }
+  };
+  result.servo = servo::RunServo(*servo, robot, global, wrist, run_options);
+  const Pose X_RE_true = world->TcpPoseInRobot(arm);
+  result.servo_error_m = geometry::TranslationDistance(X_RE_true, X_RBt_true);
+  result.servo_error_rad = geometry::RotationDistance(X_RE_true, X_RBt_true);
+  if (!last_global.empty()) result.key_frames.push_back({"global_final", last_global.clone()});
+  if (!last_wrist.empty()) result.key_frames.push_back({"wrist_final", last_wrist.clone()});
+  if (result.servo.failure_reason == "interrupted") {
+    result.interrupted = true;
+    result.failure_stage = "servo";
+    result.failure_reason = "interrupted";
+    result.wall_s = SecondsSince(wall_start);
+    return result;
+  }
+  if (!result.servo.converged || !result.servo.X_RBt) {
+    result.failure_stage = "servo";
+    result.failure_reason = result.servo.failure_reason;
+    result.wall_s = SecondsSince(wall_start);
+    return result;
+  }
+
+  // --- Adaptation (Eq. 1) and replay --------------------------------------------------------
+  const Pose dX_RO = coordination::ObjectPoseChange(demo.X_RB, *result.servo.X_RBt);
+  const Pose dX_RO_true = X_RO_test * X_RO_demo.inverse();
+  result.dX_RO_error_m = geometry::TranslationDistance(dX_RO, dX_RO_true);
+  result.dX_RO_error_rad = geometry::RotationDistance(dX_RO, dX_RO_true);
+  // 2 mm of padding (not the planner's default 5 mm): the stabilize arm's grasp sits a few cm
+  // from the servo arm at the bottleneck (insert_pencil), closer than 2 x 5 mm between some
+  // capsules once the object has turned, while MuJoCo's geometry does not touch.
+  planning::CollisionModelOptions collision;
+  collision.padding_m = 0.002;
+  coordination::AdaptContext context(world->robot_description(), collision);
+  context.collision_model().AddTable(task.scene.table_center, task.scene.table_size);
+  const coordination::AdaptResult adapted = coordination::Adapt(
+      demo.plan, demo.trajectory, dX_RO, robot.ReadJointState(), context, options.adapt);
+  result.adapt_status = adapted.status;
+  result.phases = adapted.phases;
+  if (!adapted.ok()) {
+    result.failure_stage = "adapt";
+    result.failure_reason = std::string(coordination::ToString(adapted.status)) + ": " +
+                            adapted.message;
+    result.wall_s = SecondsSince(wall_start);
+    return result;
+  }
+  say("executing the adapted trajectory (" +
+      std::to_string(adapted.trajectory.duration_s()).substr(0, 4) + " s)");
+  result.execution_s = Execute(robot, adapted.trajectory, options.stop);
+  if (options.stop != nullptr && options.stop->load()) {
+    result.interrupted = true;
+    result.failure_stage = "execute";
+    result.failure_reason = "interrupted";
+    result.wall_s = SecondsSince(wall_start);
+    return result;
+  }
+
+  // --- Evaluation (ground truth) ------------------------------------------------------------
+  result.outcome = tasks::Evaluate(*world, task);
+  result.success = result.outcome.success;
+  if (!result.success) {
+    result.failure_stage = "task";
+    result.failure_reason = result.outcome.reason;
+  }
+  {
+    sim::Capture final_global = world->CaptureCamera(kGlobalCamera, false);
+    result.key_frames.push_back({"global_after_task", final_global.frame.rgb});
+  }
+  say(result.success ? "task succeeded" : "task failed: " + result.failure_reason);
+  result.wall_s = SecondsSince(wall_start);
+  return result;
+}
+
+}  // namespace odil::trial

@@ -1,0 +1,55 @@
+# odil demo + odil run on lift_rack, end to end as a user runs them; then every bad input a
+# demo folder can have is refused with one line naming it, and nothing is overwritten.
+source "$(dirname "$0")/lib.bash"
+
+"$ODIL" tasks | grep -q '^insert_pencil' || fail "odil tasks lists insert_pencil"
+
+DEMO="$WORK/demo"
+"$ODIL" demo --task lift_rack --out "$DEMO" --quiet > "$WORK/demo.log"
+for f in demo.yaml trajectory.csv global_rgb.png global_depth.png global_mask.png wrist_rgb.png \
+         wrist_depth.png wrist_mask.png; do
+  [ -s "$DEMO/$f" ] || fail "demo is missing $f"
+done
+grep -q "act-act" "$DEMO/demo.yaml" || fail "demo.yaml names the act-act paradigm"
+
+RUN="$WORK/run"
+"$ODIL" run --demo "$DEMO" --out "$RUN" --seed 1 --quiet > "$WORK/run.log" || true
+[ -s "$RUN/result.json" ] || fail "run wrote no result.json: $(cat "$WORK/run.log")"
+[ -s "$RUN/steps.csv" ] || fail "run wrote no steps.csv"
+python3 - "$RUN/result.json" <<'PY'
+import json, sys
+r = json.load(open(sys.argv[1]))
+assert r['format'] == 'odil.run' and r['complete'] is True, r
+assert r["task"] == "lift_rack" and r["method"] == "odil" and r["seed"] == 1
+assert [s['stage'] for s in r['servo']['stages']][:3] == ['stage1', 'stage2', 'stage3'], r['servo']['stages']
+assert r['servo']['converged'], r['failure_reason']
+assert r['servo']['final_error_mm'] < 3.0, r['servo']['final_error_mm']
+assert r['success'], (r['failure_stage'], r['failure_reason'])
+assert r['servo']['compute_time']['steps'] > 10
+print('run ok: servo error %.2f mm / %.3f deg' % (r['servo']['final_error_mm'], r['servo']['final_error_deg']))
+PY
+
+# An existing run folder is not overwritten without --force, and is left untouched.
+before=$(ls -l "$RUN" | md5sum)
+expect_fail "not empty" "$ODIL" run --demo "$DEMO" --out "$RUN" --quiet
+[ "$(ls -l "$RUN" | md5sum)" == "$before" ] || fail "run folder changed"
+expect_fail "not empty" "$ODIL" demo --task lift_rack --out "$DEMO" --quiet
+
+# Bad demo folders.
+expect_fail "does not exist" "$ODIL" run --demo "$WORK/nothing" --out "$WORK/r1" --quiet
+BAD="$WORK/bad"
+cp -r "$DEMO" "$BAD"; rm "$BAD/wrist_depth.png"
+expect_fail "wrist_depth.png" "$ODIL" run --demo "$BAD" --out "$WORK/r2" --quiet
+rm -rf "$BAD"; cp -r "$DEMO" "$BAD"; sed -i 's/^format_version: 1/format_version: 7/' "$BAD/demo.yaml"
+expect_fail "format version" "$ODIL" run --demo "$BAD" --out "$WORK/r3" --quiet
+rm -rf "$BAD"; cp -r "$DEMO" "$BAD"; cp "$DEMO/global_mask.png" "$BAD/wrist_mask.png"
+expect_fail "wrist_mask.png" "$ODIL" run --demo "$BAD" --out "$WORK/r4" --quiet
+rm -rf "$BAD"; cp -r "$DEMO" "$BAD"; head -c 100 "$DEMO/trajectory.csv" > "$BAD/trajectory.csv"
+expect_fail "trajectory.csv" "$ODIL" run --demo "$BAD" --out "$WORK/r5" --quiet
+for r in r1 r2 r3 r4 r5; do [ ! -e "$WORK/$r" ] || fail "a refused run left $r behind"; done
+
+# Bad arguments.
+expect_fail "unknown task" "$ODIL" demo --task no_such_task --out "$WORK/d2" --quiet
+expect_fail "condition" "$ODIL" run --demo "$DEMO" --out "$WORK/r6" --condition 5dof --quiet
+expect_fail "method" "$ODIL" run --demo "$DEMO" --out "$WORK/r7" --method magic --quiet
+echo ok
