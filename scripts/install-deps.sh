@@ -9,7 +9,32 @@ PACKAGES=(
   libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libspdlog-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libavformat-dev libavcodec-dev libswscale-dev libavutil-dev chromium
+  nodejs
 )
+# The learned-matcher reference test (docs/learned-matcher.md) runs the ONNX models with the npm
+# package onnxruntime-node, pinned in tests/reference/package-lock.json. Guarded: skipped (the
+# test then skips with a message) when node/npm are absent. npm is not in PACKAGES: some nodejs
+# builds (NodeSource's) ship npm themselves and conflict with Debian's npm package, which is
+# installed only if no npm came with nodejs.
+install_reference_npm() {
+  local dir
+  dir="$(cd "$(dirname "$0")/.." && pwd)/tests/reference"
+  if command -v node >/dev/null 2>&1 && ! command -v npm >/dev/null 2>&1; then
+    DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends npm ||
+      echo "install-deps: could not install npm"
+  fi
+  if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
+    echo "install-deps: node/npm not found; the ONNX reference test will skip"
+    return 0
+  fi
+  if (cd "$dir" && node -e "require('onnxruntime-node')" >/dev/null 2>&1); then
+    echo "install-deps: onnxruntime-node already installed in tests/reference"
+    return 0
+  fi
+  echo "install-deps: npm ci in tests/reference"
+  (cd "$dir" && npm ci --no-audit --no-fund --loglevel=error) ||
+    echo "install-deps: npm ci failed; the ONNX reference test will skip"
+}
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
 missing=()
@@ -18,8 +43,10 @@ for p in "${PACKAGES[@]}"; do
 done
 if [ ${#missing[@]} -eq 0 ]; then
   echo "install-deps: all ${#PACKAGES[@]} Debian packages already installed"
+  install_reference_npm
   exit 0
 fi
 echo "install-deps: installing ${missing[*]}"
 $SUDO apt-get update -qq
 DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+install_reference_npm

@@ -15,3 +15,10 @@ if(ODIL_PERCEPTION_SIM_TESTS AND ODIL_BUILD_TESTS)
   odil_test(perception_sim_test SOURCES ${ODIL_PERCEPTION_SIM_TESTS}
             DEPS odil::perception odil::sim LABELS sim)
 endif()
+# XFeat's backbone runs through OpenCV DNN (issue 8); only perception needs the dnn module.
+find_package(OpenCV REQUIRED COMPONENTS dnn)
+target_link_libraries(odil_perception PRIVATE opencv_dnn)
+# The ONNX reference test runs tests/reference/run_onnx.js from the source tree.
+if(TARGET perception_test)
+  target_compile_definitions(perception_test PRIVATE ODIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endif()
