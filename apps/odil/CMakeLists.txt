@@ -5,6 +5,11 @@ if(NOT TARGET odil_sim)
 endif()
 file(GLOB ODIL_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
 add_executable(odil ${ODIL_APP_SOURCES})
+# KDL first among the shared libraries: Debian's libompl exports its own instantiation of
+# Eigen::JacobiSVD<MatrixXd> (built against a different Eigen configuration), and when libompl
+# precedes liborocos-kdl in the executable's dependencies the dynamic linker binds KDL's calls to
+# it; KDL's LMA solver (the `bench kinematics` baseline) then aborts on an Eigen assertion.
+target_link_libraries(odil PRIVATE ${orocos_kdl_LIBRARIES})
 target_link_libraries(odil PRIVATE odil::sim odil::kinematics odil::perception odil::estimation
                                    odil::config CLI11::CLI11 nlohmann_json::nlohmann_json)
 # Modules that appear as they are built (each has sources only once someone writes them).

@@ -298,8 +298,19 @@ TEST(GlobalRegistration, ColourBreaksTheTieOfASymmetricView) {
   EXPECT_LT(e.translation_m, kTopViewTranslationTolerance) << Dump(g, truth);
   EXPECT_LT(e.rotation_rad, kTopViewRotationTolerance) << Dump(g, truth);
   ASSERT_GE(g.rival_hypothesis, 0) << Dump(g, truth);
-  const RegistrationHypothesis& rival = g.hypotheses[static_cast<std::size_t>(g.rival_hypothesis)];
-  EXPECT_GT(geometry::RotationDistance(rival.dX_CgO, truth), M_PI / 2) << Dump(g, truth);
+  // The half-turn: the refined hypothesis with the best fitness among those more than 90° off
+  // the truth (other wrong hypotheses, e.g. RANSAC's, may score higher as the reported rival
+  // but do not tie on fitness).
+  int half_turn = -1;
+  for (std::size_t i = 0; i < g.hypotheses.size(); ++i) {
+    if (geometry::RotationDistance(g.hypotheses[i].dX_CgO, truth) <= M_PI / 2) continue;
+    if (half_turn < 0 ||
+        g.hypotheses[i].fitness > g.hypotheses[static_cast<std::size_t>(half_turn)].fitness) {
+      half_turn = static_cast<int>(i);
+    }
+  }
+  ASSERT_GE(half_turn, 0) << "no refined hypothesis is more than 90 deg off: " << Dump(g, truth);
+  const RegistrationHypothesis& rival = g.hypotheses[static_cast<std::size_t>(half_turn)];
   constexpr double kFitnessTie = 0.05;  // Measured gap ~0.01.
   EXPECT_GT(rival.fitness, g.fitness - kFitnessTie) << Dump(g, truth);
   constexpr double kMinNccGap = 0.5;
