@@ -4,7 +4,6 @@
 
 #include <cmath>
 #include <limits>
-#include <regex>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -26,15 +25,33 @@ struct Point {
   double x, y;
 };
 
+// The opening tags starting with `prefix` and the text between `open_end` and `close` after
+// each, in document order (plain string scanning: GCC 12's <regex> trips -Wmaybe-uninitialized
+// in the sanitizer build).
+std::vector<std::string> Captures(const std::string& svg, const std::string& prefix,
+                                  const std::string& open_end, const std::string& close) {
+  std::vector<std::string> out;
+  for (std::size_t at = svg.find(prefix); at != std::string::npos; at = svg.find(prefix, at + 1)) {
+    const std::size_t tag_end = svg.find('>', at);
+    const std::size_t start = svg.find(open_end, at);
+    if (start == std::string::npos || tag_end == std::string::npos) break;
+    if (start > tag_end && open_end != ">") continue;  // The attribute is not in this tag.
+    const std::size_t from = start + open_end.size();
+    const std::size_t to = svg.find(close, from);
+    if (to == std::string::npos) break;
+    out.push_back(svg.substr(from, to - from));
+  }
+  return out;
+}
+
 // The points of every polyline of series `name`, one vector per polyline, in document order.
 std::vector<std::vector<Point>> Polylines(const std::string& svg, const std::string& name) {
   std::vector<std::vector<Point>> lines;
-  const std::regex re("<polyline class=\"series\" data-series=\"" + name +
-                      "\"[^>]* points=\"([^\"]*)\"");
-  for (auto it = std::sregex_iterator(svg.begin(), svg.end(), re); it != std::sregex_iterator();
-       ++it) {
+  for (const std::string& attribute :
+       Captures(svg, "<polyline class=\"series\" data-series=\"" + name + "\"", " points=\"",
+                "\"")) {
     std::vector<Point> points;
-    std::istringstream in((*it)[1].str());
+    std::istringstream in(attribute);
     std::string pair;
     while (in >> pair) {
       const std::size_t comma = pair.find(',');
@@ -46,13 +63,7 @@ std::vector<std::vector<Point>> Polylines(const std::string& svg, const std::str
 }
 
 std::vector<std::string> TextsOfClass(const std::string& svg, const std::string& cls) {
-  std::vector<std::string> texts;
-  const std::regex re("<text class=\"" + cls + "\"[^>]*>([^<]*)</text>");
-  for (auto it = std::sregex_iterator(svg.begin(), svg.end(), re); it != std::sregex_iterator();
-       ++it) {
-    texts.push_back((*it)[1].str());
-  }
-  return texts;
+  return Captures(svg, "<text class=\"" + cls + "\"", ">", "</text>");
 }
 
 LinePlot TwoSeriesPlot() {
