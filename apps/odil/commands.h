@@ -14,6 +14,8 @@ void RegisterTaskCommands(CLI::App& app);
 void RegisterBenchMatchers(CLI::App& bench);
 /// `odil bench realdata` (apps/odil/bench_realdata.cc).
 void RegisterBenchRealdata(CLI::App& bench);
+/// `odil bench tasks`, `odil bench tasks-merge` (apps/odil/bench_tasks.cc).
+void RegisterBenchTasks(CLI::App& bench);
 /// `odil pose` (apps/odil/pose_command.cc).
 void RegisterPoseCommand(CLI::App& app);
 

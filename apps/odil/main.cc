@@ -38,6 +38,7 @@ int main(int argc, char** argv) {
   odil::app::RegisterBenchKinematics(*bench);
   odil::app::RegisterBenchMatchers(*bench);
   odil::app::RegisterBenchRealdata(*bench);
+  odil::app::RegisterBenchTasks(*bench);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -21,7 +21,7 @@
 #include "odil/tasks/demonstrator.h"
 #include "odil/tasks/task_spec.h"
 #include "odil/trial/trial.h"
-#include "pose_json.h"
+#include "run_output.h"
 
 namespace odil::app {
 namespace {
@@ -46,12 +46,6 @@ class InterruptGuard {
  private:
   void (*previous_)(int) = SIG_DFL;
 };
-
-void WriteJson(const std::string& path, const json& j) {
-  std::ofstream out(path);
-  out << j.dump(2) << "\n";
-  if (!out) throw std::runtime_error(path + ": cannot write");
-}
 
 double SecondsSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -142,170 +136,6 @@ struct RunArgs {
   bool video = false;
 };
 
-json StepsToJson(const servo::ServoRunResult& run) {
-  json stages = json::array();
-  for (const servo::StageSpan& s : run.stages) {
-    stages.push_back({{"stage", servo::ToString(s.stage)},
-                      {"t_begin_s", s.t_begin_s},
-                      {"t_end_s", s.t_end_s}});
-  }
-  return stages;
-}
-
-void WriteStepLog(const std::string& path, const servo::ServoRunResult& run) {
-  std::ofstream out(path);
-  out << "t_s,stage,error_translation,error_rotation_rad,wrist_matches,wrist_inliers,"
-         "speed_m_s,angular_rad_s,compute_ms,global_ms,wrist_ms,event\n";
-  for (const servo::StepRecord& s : run.steps) {
-    std::string event = s.event;
-    for (char& c : event) {
-      if (c == '"') c = '\'';
-    }
-    char line[512];
-    std::snprintf(line, sizeof(line), "%.3f,%s,%.6g,%.6g,%d,%d,%.6g,%.6g,%.3f,%.3f,%.3f,", s.t_s,
-                  servo::ToString(s.stage), s.error_translation_m, s.error_rotation_rad,
-                  s.wrist_matches, s.wrist_inliers, s.V_RE.head<3>().norm(),
-                  s.V_RE.tail<3>().norm(), s.compute_ms, s.global_ms, s.wrist_ms);
-    out << line << '"' << event << "\"\n";
-  }
-  if (!out) throw std::runtime_error(path + ": cannot write");
-}
-
-json ComputeStats(const servo::ServoRunResult& run) {
-  std::vector<double> ms;
-  for (const servo::StepRecord& s : run.steps) ms.push_back(s.compute_ms);
-  if (ms.empty()) return json::object();
-  std::sort(ms.begin(), ms.end());
-  auto q = [&](double p) {
-    return ms[std::min(ms.size() - 1, static_cast<std::size_t>(p * static_cast<double>(ms.size())))];
-  };
-  int over = 0;
-  for (double v : ms) over += v > 100.0 ? 1 : 0;
-  return {{"steps", ms.size()},          {"median_ms", q(0.5)}, {"p95_ms", q(0.95)},
-          {"max_ms", ms.back()},         {"budget_ms", 100.0},  {"steps_over_budget", over}};
-}
-
-json ResultToJson(const trial::TrialResult& r, const RunArgs& args, bool complete) {
-  json placement = {{"condition", tasks::ToString(r.placement.condition)},
-                    {"seed", r.placement.seed},
-                    {"yaw_deg", r.placement.yaw_rad * 180.0 / M_PI},
-                    {"offset_m", {r.placement.offset_m.x(), r.placement.offset_m.y()}}};
-  json phases = json::array();
-  for (const coordination::Phase& p : r.phases) {
-    phases.push_back({{"arm", robot::ToString(p.arm)},
-                      {"primitive", coordination::ToString(p.primitive_kind)},
-                      {"kind", coordination::ToString(p.kind)},
-                      {"t_begin_s", p.t_begin_s},
-                      {"t_end_s", p.t_end_s},
-                      {"description", p.description}});
-  }
-  json measurements = json::array();
-  for (const tasks::Measurement& m : r.outcome.measurements) {
-    measurements.push_back({{"label", m.label},
-                            {"value", m.value},
-                            {"threshold", m.threshold},
-                            {"unit", m.unit},
-                            {"ok", m.ok}});
-  }
-  json j = {{"format", "odil.run"},
-            {"version", 1},
-            {"complete", complete},
-            {"interrupted", r.interrupted},
-            {"task", r.task},
-            {"demo", args.demo},
-            {"method", trial::ToString(r.method)},
-            {"condition", tasks::ToString(r.condition)},
-            {"seed", r.seed},
-            {"success", r.success},
-            {"failure_stage", r.failure_stage},
-            {"failure_reason", r.failure_reason},
-            {"placement", placement},
-            {"servo",
-             {{"converged", r.servo.converged},
-              {"duration_s", r.servo.duration_s},
-              {"stages", StepsToJson(r.servo)},
-              {"final_error_mm", 1e3 * r.servo_error_m},
-              {"final_error_deg", r.servo_error_rad * 180.0 / M_PI},
-              {"dX_RO_error_mm", 1e3 * r.dX_RO_error_m},
-              {"dX_RO_error_deg", r.dX_RO_error_rad * 180.0 / M_PI},
-              {"compute_time", ComputeStats(r.servo)}}},
-            {"adaptation",
-             {{"status", coordination::ToString(r.adapt_status)}, {"phases", phases}}},
-            {"execution_s", r.execution_s},
-            {"evaluation",
-             {{"success", r.outcome.success},
-              {"reason", r.outcome.reason},
-              {"held_s", r.outcome.held_s},
-              {"measurements", measurements}}},
-            {"wall_s", r.wall_s}};
-  if (r.servo.X_RBt) j["servo"]["X_RBt"] = PoseToJson(*r.servo.X_RBt);
-  return j;
-}
-
-/// Both cameras side by side, one frame per control step, with the stage and time written on it.
-bool WriteVideo(const std::string& path, const std::vector<trial::VideoFrame>& frames,
-                const Progress& progress) {
-  report::VideoWriter writer;
-  cv::Mat last_global, last_wrist;
-  bool opened = false;
-  for (const trial::VideoFrame& f : frames) {
-    if (!f.global_rgb.empty()) last_global = f.global_rgb;
-    if (!f.wrist_rgb.empty()) last_wrist = f.wrist_rgb;
-    char time[32];
-    std::snprintf(time, sizeof(time), "t = %.1f s", f.t_s);
-    const cv::Mat frame = report::ComposeVideoFrame(last_global, last_wrist, {f.stage, time});
-    if (!opened) {
-      const report::VideoStatus status = writer.Open(path, frame.cols, frame.rows);
-      if (!status.ok) {
-        progress("no video: " + status.error);
-        return false;
-      }
-      opened = true;
-    }
-    const report::VideoStatus status = writer.AddFrame(frame);
-    if (!status.ok) {
-      progress("no video: " + status.error);
-      return false;
-    }
-  }
-  const report::VideoStatus status = writer.Close();
-  if (!status.ok) progress("no video: " + status.error);
-  return status.ok;
-}
-
-void WriteReport(const std::string& path, const demo::Demonstration& demo,
-                 const trial::TrialResult& r, const RunArgs& args,
-                 const std::vector<report::Link>& links) {
-  report::RunReportInputs in;
-  in.title = "odil run: " + r.task + " (" + trial::ToString(r.method) + ", " +
-             tasks::ToString(r.condition) + ", seed " + std::to_string(r.seed) + ")";
-  in.controller = trial::ToString(r.method);
-  in.bottleneck_global = {demo.global.frame.rgb, demo.global.mask};
-  in.bottleneck_wrist = {demo.wrist.frame.rgb, demo.wrist.mask};
-  for (const trial::KeyFrame& k : r.key_frames) {
-    if (k.label == "global_final") in.final_global.rgb = k.rgb;
-    if (k.label == "wrist_final") in.final_wrist.rgb = k.rgb;
-  }
-  in.steps = r.servo.steps;
-  in.stages = r.servo.stages;
-  in.success = r.success;
-  in.failure_reason = r.failure_stage.empty() ? r.failure_reason
-                                              : r.failure_stage + ": " + r.failure_reason;
-  in.final_error_translation_mm = 1e3 * r.servo_error_m;
-  in.final_error_rotation_deg = r.servo_error_rad * 180.0 / M_PI;
-  in.summary = {{"task", r.task},
-                {"demo", args.demo},
-                {"method", trial::ToString(r.method)},
-                {"condition", tasks::ToString(r.condition)},
-                {"seed", std::to_string(r.seed)},
-                {"object yaw (deg)", std::to_string(r.placement.yaw_rad * 180.0 / M_PI)},
-                {"adaptation", coordination::ToString(r.adapt_status)},
-                {"execution (s)", std::to_string(r.execution_s)},
-                {"wall time (s)", std::to_string(r.wall_s)}};
-  in.links = links;
-  report::WriteRunReport(in, path);
-}
-
 void RunRun(const RunArgs& args) {
   const Progress progress(args.quiet);
   const demo::Demonstration demo = demo::LoadDemonstration(args.demo);
@@ -322,19 +152,10 @@ void RunRun(const RunArgs& args) {
            ", seed " + std::to_string(args.seed) + " (Ctrl-C stops cleanly)");
   const trial::TrialResult result = trial::RunTrial(demo, task, options, progress);
 
-  const bool complete = !result.interrupted;
-  WriteJson(out.Path("result.json"), ResultToJson(result, args, complete));
-  WriteStepLog(out.Path("steps.csv"), result.servo);
-  camera::WriteRgbPng(out.Path("bottleneck_global.png"), demo.global.frame.rgb);
-  camera::WriteRgbPng(out.Path("bottleneck_wrist.png"), demo.wrist.frame.rgb);
-  for (const trial::KeyFrame& k : result.key_frames) {
-    camera::WriteRgbPng(out.Path(k.label + ".png"), k.rgb);
-  }
-  std::vector<report::Link> links = {{"result.json", "result.json"}, {"steps.csv", "steps.csv"}};
-  if (args.video && !result.video.empty()) {
-    if (WriteVideo(out.Path("run.mp4"), result.video, progress)) links.push_back({"video", "run.mp4"});
-  }
-  WriteReport(out.Path("report.html"), demo, result, args, links);
+  RunFolderOptions folder;
+  folder.demo_path = args.demo;
+  folder.video = args.video;
+  WriteRunFolder(out.staging(), demo, result, folder, progress);
   out.Commit();
   std::printf("%s: %s%s%s\n", args.out.c_str(),
               result.interrupted ? "INTERRUPTED (result.json marked incomplete)"

@@ -1,0 +1,988 @@
+// odil bench tasks: the paper's Table II in simulation (Section IV-B). One demonstration per
+// task, then N trials per task x condition x method, every method on the same test placements
+// (same seeds), replay and evaluator. docs/bench-tasks.md describes the folder and the tables.
+//
+// Each trial runs in its own child process (`odil bench tasks --trial ...`, hidden): --jobs of
+// them at a time, so that a crash or a hang in one trial is that trial's failure and not the
+// benchmark's, and so that trials use both cores without sharing a simulator. Results are one
+// folder per trial, written atomically; re-running the same command resumes, and --shard i/n
+// runs a deterministic slice whose folders `odil bench tasks-merge` combines.
+
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/file.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "bench_report.h"
+#include "commands.h"
+#include "odil/config/output_dir.h"
+#include "odil/demo/demonstration.h"
+#include "odil/report/html_report.h"
+#include "odil/tasks/demonstrator.h"
+#include "odil/tasks/task_spec.h"
+#include "odil/trial/trial.h"
+#include "progress_line.h"
+#include "run_output.h"
+
+extern char** environ;
+
+namespace odil::app {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+constexpr const char* kManifestFormat = "odil.bench.tasks";
+constexpr int kManifestVersion = 1;
+
+struct BenchTasksArgs {
+  bool quick = false;
+  int trials = 0;  // 0: 10, or 2 with --quick.
+  std::vector<std::string> tasks;
+  std::vector<std::string> conditions;
+  std::vector<std::string> methods;
+  std::uint64_t first_seed = 1;
+  int jobs = 0;
+  std::string shard;
+  std::string out;
+  bool force = false;
+  bool quiet = false;
+  bool verbose = false;
+  bool no_trial_reports = false;
+  std::string trial;  // Hidden: run this one trial (a child process of the scheduler).
+};
+
+/// What the folder holds; a resumed run must ask for the same thing.
+struct Manifest {
+  std::vector<std::pair<std::string, std::string>> tasks;  // name, source (name or path).
+  std::vector<std::string> conditions;
+  std::vector<std::string> methods;
+  int trials = 0;
+  std::uint64_t first_seed = 1;
+  int shard_index = 1;  // 1-based.
+  int shard_count = 1;
+  bool trial_reports = true;
+
+  json ToJson() const {
+    json t = json::array();
+    for (const auto& [name, source] : tasks) t.push_back({{"name", name}, {"source", source}});
+    return {{"format", kManifestFormat},   {"version", kManifestVersion},
+            {"tasks", t},                  {"conditions", conditions},
+            {"methods", methods},          {"trials", trials},
+            {"first_seed", first_seed},    {"shard", {{"index", shard_index}, {"count", shard_count}}},
+            {"trial_reports", trial_reports}};
+  }
+  static Manifest FromJson(const json& j, const std::string& path) {
+    if (!j.is_object() || j.value("format", "") != kManifestFormat) {
+      throw std::runtime_error(path + ": not an odil bench tasks manifest (format '" +
+                               std::string(kManifestFormat) + "' expected)");
+    }
+    if (j.value("version", 0) != kManifestVersion) {
+      throw std::runtime_error(path + ": manifest version " + j.value("version", json()).dump() +
+                               " is not supported (this odil reads version " +
+                               std::to_string(kManifestVersion) + ")");
+    }
+    Manifest m;
+    try {
+      for (const json& t : j.at("tasks")) {
+        m.tasks.emplace_back(t.at("name").get<std::string>(), t.at("source").get<std::string>());
+      }
+      m.conditions = j.at("conditions").get<std::vector<std::string>>();
+      m.methods = j.at("methods").get<std::vector<std::string>>();
+      m.trials = j.at("trials").get<int>();
+      m.first_seed = j.at("first_seed").get<std::uint64_t>();
+      m.shard_index = j.at("shard").at("index").get<int>();
+      m.shard_count = j.at("shard").at("count").get<int>();
+      m.trial_reports = j.value("trial_reports", true);
+    } catch (const json::exception& e) {
+      throw std::runtime_error(path + ": malformed manifest: " + e.what());
+    }
+    return m;
+  }
+  /// Empty if `other` asks for the same trials; otherwise what differs.
+  std::string Difference(const Manifest& other) const {
+    const json a = ToJson(), b = other.ToJson();
+    for (const char* key : {"tasks", "conditions", "methods", "trials", "first_seed", "shard"}) {
+      if (a.at(key) != b.at(key)) {
+        return std::string(key) + " was " + a.at(key).dump() + ", now " + b.at(key).dump();
+      }
+    }
+    return "";
+  }
+};
+
+struct TrialId {
+  std::string task, condition, method;
+  std::uint64_t seed = 0;
+
+  std::string Key() const { return task + "/" + condition + "/" + method + "/" + std::to_string(seed); }
+  fs::path Dir() const {
+    return fs::path("trials") / task / condition / method / ("seed_" + std::to_string(seed));
+  }
+  fs::path Log() const {
+    return fs::path("logs") / (task + "_" + condition + "_" + method + "_" + std::to_string(seed) + ".log");
+  }
+  static TrialId Parse(const std::string& key) {
+    std::vector<std::string> parts;
+    std::stringstream ss(key);
+    for (std::string p; std::getline(ss, p, '/');) parts.push_back(p);
+    if (parts.size() != 4) throw std::runtime_error("--trial " + key + ": expected TASK/CONDITION/METHOD/SEED");
+    return {parts[0], parts[1], parts[2], std::stoull(parts[3])};
+  }
+};
+
+/// Every trial of the manifest (all shards), in the order the scheduler runs them: task,
+/// condition, seed, then method, so that every method's row of a cell fills at the same pace.
+std::vector<TrialId> AllTrials(const Manifest& m) {
+  std::vector<TrialId> ids;
+  for (const auto& [task, source] : m.tasks) {
+    for (const std::string& condition : m.conditions) {
+      for (int k = 0; k < m.trials; ++k) {
+        for (const std::string& method : m.methods) {
+          ids.push_back({task, condition, method, m.first_seed + static_cast<std::uint64_t>(k)});
+        }
+      }
+    }
+  }
+  return ids;
+}
+
+/// The shard's deterministic slice: trial i of AllTrials belongs to shard (i mod n) + 1.
+std::vector<TrialId> ShardTrials(const Manifest& m) {
+  const std::vector<TrialId> all = AllTrials(m);
+  std::vector<TrialId> mine;
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    if (static_cast<int>(i % static_cast<std::size_t>(m.shard_count)) + 1 == m.shard_index) {
+      mine.push_back(all[i]);
+    }
+  }
+  return mine;
+}
+
+std::optional<json> ReadJson(const fs::path& path) {
+  std::ifstream in(path);
+  if (!in) return std::nullopt;
+  try {
+    return json::parse(in);
+  } catch (const json::exception&) {
+    return std::nullopt;
+  }
+}
+
+/// A trial is done when its folder holds a complete result.json (the folder appears atomically).
+std::optional<json> DoneResult(const fs::path& out, const TrialId& id) {
+  std::optional<json> r = ReadJson(out / id.Dir() / "result.json");
+  if (r && r->value("complete", false)) return r;
+  return std::nullopt;
+}
+
+std::vector<std::string> SplitList(const std::vector<std::string>& items) {
+  std::vector<std::string> out;
+  for (const std::string& item : items) {
+    std::stringstream ss(item);
+    for (std::string p; std::getline(ss, p, ',');) {
+      if (!p.empty()) out.push_back(p);
+    }
+  }
+  return out;
+}
+
+std::string MethodLabel(const std::string& method) {
+  if (method == "odil") return "ODIL";
+  if (method == "fgr_icp") return "FGR+ICP";
+  if (method == "dinobot") return "DINOBot";
+  if (method == "robotap") return "RoboTAP";
+  return method;
+}
+
+std::string Duration(double s) {
+  char b[32];
+  if (!std::isfinite(s) || s < 0) return "?";
+  if (s < 90) {
+    std::snprintf(b, sizeof(b), "%.0f s", s);
+  } else if (s < 5400) {
+    std::snprintf(b, sizeof(b), "%dm%02ds", static_cast<int>(s) / 60, static_cast<int>(s) % 60);
+  } else {
+    std::snprintf(b, sizeof(b), "%dh%02dm", static_cast<int>(s) / 3600, static_cast<int>(s) % 3600 / 60);
+  }
+  return b;
+}
+
+// --- Set-up ----------------------------------------------------------------------------------
+
+Manifest ManifestFromArgs(const BenchTasksArgs& args) {
+  Manifest m;
+  std::vector<std::string> tasks = SplitList(args.tasks);
+  if (tasks.empty()) tasks = tasks::BuiltinTaskNames();
+  if (tasks.empty()) throw std::runtime_error("no tasks: no built-in tasks found and no --tasks");
+  std::set<std::string> seen;
+  for (const std::string& source : tasks) {
+    const tasks::TaskSpec task = tasks::LoadTask(source);  // Names a bad task file.
+    if (!seen.insert(task.name).second) throw std::runtime_error("--tasks: " + task.name + " given twice");
+    m.tasks.emplace_back(task.name, source);
+  }
+  m.conditions = SplitList(args.conditions);
+  if (m.conditions.empty()) {
+    m.conditions = args.quick ? std::vector<std::string>{"4dof"}
+                              : std::vector<std::string>{"4dof", "4dof+", "6dof+"};
+  }
+  for (const std::string& c : m.conditions) (void)tasks::ConditionFromString(c);
+  m.methods = SplitList(args.methods);
+  if (m.methods.empty()) m.methods = {"odil", "fgr_icp", "dinobot", "robotap"};
+  for (const std::string& method : m.methods) (void)trial::MethodFromString(method);
+  m.trials = args.trials;
+  if (m.trials < 1) throw std::runtime_error("--trials must be at least 1");
+  m.first_seed = args.first_seed;
+  if (!args.shard.empty()) {
+    int i = 0, n = 0;
+    char extra = 0;
+    if (std::sscanf(args.shard.c_str(), "%d/%d%c", &i, &n, &extra) != 2 || n < 1 || i < 1 || i > n) {
+      throw std::runtime_error("--shard " + args.shard + ": expected i/n with 1 <= i <= n (e.g. 2/4)");
+    }
+    m.shard_index = i;
+    m.shard_count = n;
+  }
+  m.trial_reports = !args.no_trial_reports;
+  return m;
+}
+
+/// Holds an exclusive lock on the output folder for the benchmark's lifetime: two schedulers
+/// writing one folder would run every trial twice and race on the tables.
+class FolderLock {
+ public:
+  explicit FolderLock(const fs::path& dir) {
+    const fs::path path = dir / ".bench.lock";
+    fd_ = open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd_ < 0) throw std::runtime_error(path.string() + ": cannot create the lock file");
+    if (flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      close(fd_);
+      throw std::runtime_error(dir.string() + ": another `odil bench tasks` is writing this folder");
+    }
+  }
+  ~FolderLock() { close(fd_); }
+  FolderLock(const FolderLock&) = delete;
+  FolderLock& operator=(const FolderLock&) = delete;
+
+ private:
+  int fd_ = -1;
+};
+
+/// Creates or resumes the output folder: a new or empty folder gets the manifest; a folder with
+/// the same manifest is resumed; anything else is refused unless --force (then emptied).
+void PrepareFolder(const fs::path& out, const Manifest& manifest, bool force, const ProgressLine& log) {
+  std::error_code ec;
+  const fs::path manifest_path = out / "bench.json";
+  if (fs::exists(out, ec) && !fs::is_directory(out, ec)) {
+    throw std::runtime_error("--out " + out.string() + " exists and is not a folder");
+  }
+  if (fs::exists(out, ec) && !fs::is_empty(out, ec)) {
+    std::string why;
+    if (!fs::exists(manifest_path, ec)) {
+      why = "exists, is not empty and is not an `odil bench tasks` folder (no bench.json)";
+    } else {
+      const std::optional<json> j = ReadJson(manifest_path);
+      if (!j) throw std::runtime_error(manifest_path.string() + ": unreadable or not JSON");
+      why = Manifest::FromJson(*j, manifest_path.string()).Difference(manifest);
+      if (!why.empty()) why = "holds a different benchmark (" + why + ")";
+    }
+    if (!why.empty() && !force) {
+      throw std::runtime_error("--out " + out.string() + " " + why +
+                               "; use another folder, or --force to start it over");
+    }
+    if (!why.empty()) {
+      log.Line("--force: emptying " + out.string());
+      for (const auto& entry : fs::directory_iterator(out)) fs::remove_all(entry.path(), ec);
+    } else {
+      log.Line("resuming " + out.string());
+    }
+  }
+  fs::create_directories(out / "trials", ec);
+  fs::create_directories(out / "logs", ec);
+  if (ec) throw std::runtime_error("--out " + out.string() + ": cannot create folders: " + ec.message());
+  WriteJsonFile(manifest_path, manifest.ToJson());
+}
+
+/// Staging folders a killed child left behind (".seed_3.partial-PID").
+void RemoveStaleStaging(const fs::path& out) {
+  std::error_code ec;
+  std::vector<fs::path> stale;
+  for (auto it = fs::recursive_directory_iterator(out / "trials", ec);
+       it != fs::recursive_directory_iterator(); it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    if (name.rfind('.', 0) == 0 && name.find(".partial-") != std::string::npos) {
+      stale.push_back(it->path());
+      it.disable_recursion_pending();
+    }
+  }
+  for (const fs::path& p : stale) fs::remove_all(p, ec);
+}
+
+/// One demonstration per task, recorded once (seed 0, as `odil demo`) and reused on resume.
+/// Returns the tasks whose demonstrator failed, with the reason.
+std::map<std::string, std::string> EnsureDemos(const fs::path& out, const Manifest& m,
+                                               const ProgressLine& log) {
+  std::map<std::string, std::string> failed;
+  for (const auto& [name, source] : m.tasks) {
+    const fs::path dir = out / "demos" / name;
+    std::error_code ec;
+    if (fs::exists(dir / "demo.yaml", ec)) {
+      try {
+        (void)demo::LoadDemonstration(dir);
+        log.Line("demo " + name + ": reusing " + dir.string());
+        continue;
+      } catch (const std::exception& e) {
+        log.Line("demo " + name + ": " + e.what() + "; recording it again");
+      }
+    }
+    const auto t0 = Clock::now();
+    const tasks::TaskSpec task = tasks::LoadTask(source);
+    sim::WorldOptions world_options;
+    world_options.seed = 0;
+    std::unique_ptr<sim::World> world = tasks::MakeWorld(task, world_options);
+    const tasks::DemonstratorResult recorded = tasks::RecordDemonstration(*world, task, {});
+    if (!recorded.ok()) {
+      failed[name] = "the demonstrator could not perform the task: " + recorded.message;
+      log.Line("demo " + name + ": FAILED: " + failed[name]);
+      continue;
+    }
+    demo::SaveDemonstration(recorded.demonstration, dir, /*force=*/true);
+    log.Line("demo " + name + ": recorded in " +
+             Duration(std::chrono::duration<double>(Clock::now() - t0).count()));
+  }
+  return failed;
+}
+
+// --- One trial (the child process) --------------------------------------------------------
+
+void RunOneTrial(const BenchTasksArgs& args) {
+  const fs::path out = args.out;
+  const std::optional<json> j = ReadJson(out / "bench.json");
+  if (!j) throw std::runtime_error((out / "bench.json").string() + ": missing or not JSON");
+  const Manifest m = Manifest::FromJson(*j, (out / "bench.json").string());
+  const TrialId id = TrialId::Parse(args.trial);
+  std::string source;
+  for (const auto& [name, s] : m.tasks) {
+    if (name == id.task) source = s;
+  }
+  if (source.empty()) throw std::runtime_error("--trial " + args.trial + ": task not in bench.json");
+  const fs::path demo_dir = out / "demos" / id.task;
+  const demo::Demonstration demo = demo::LoadDemonstration(demo_dir);
+  const tasks::TaskSpec task = tasks::LoadTask(source);
+  trial::TrialOptions options;
+  options.seed = id.seed;
+  options.condition = tasks::ConditionFromString(id.condition);
+  options.method = trial::MethodFromString(id.method);
+  const trial::TrialResult result = trial::RunTrial(demo, task, options, [](const std::string& what) {
+    std::fprintf(stderr, "  %s\n", what.c_str());
+  });
+  config::OutputDir dir(out / id.Dir(), /*force=*/true);
+  RunFolderOptions folder;
+  folder.demo_path = fs::relative(demo_dir, out / id.Dir()).string();
+  folder.key_frame_pngs = false;  // The report embeds them; hundreds of PNGs add nothing.
+  folder.report_image_width_px = 480;
+  folder.links = {{"benchmark index", fs::relative(out / "report.html", out / id.Dir()).string()}};
+  if (m.trial_reports) {
+    WriteRunFolder(dir.staging(), demo, result, folder);
+  } else {
+    WriteJsonFile(dir.staging() / "result.json", TrialResultToJson(result, folder.demo_path, true));
+  }
+  dir.Commit();
+  std::printf("%s: %s\n", id.Key().c_str(), result.success ? "success" : "failure");
+}
+
+// --- The scheduler ----------------------------------------------------------------------------
+
+std::atomic<bool> g_interrupted{false};
+extern "C" void OnBenchInterrupt(int) { g_interrupted.store(true); }
+
+struct Child {
+  pid_t pid = -1;
+  TrialId id;
+  Clock::time_point start;
+};
+
+/// Starts `odil bench tasks --out OUT --trial KEY` with its output in the trial's log file.
+pid_t SpawnTrial(const fs::path& out, const TrialId& id, bool verbose, int threads_per_child) {
+  const std::string exe = fs::read_symlink("/proc/self/exe").string();
+  std::vector<std::string> argv_s = {exe, "bench", "tasks", "--out", out.string(), "--trial", id.Key()};
+  std::vector<char*> argv;
+  for (std::string& s : argv_s) argv.push_back(s.data());
+  argv.push_back(nullptr);
+
+  // Each child gets its share of the cores for Mesa's rasterizer and Open3D's OpenMP, unless
+  // the user chose: J children with all cores' threads each would oversubscribe the machine.
+  std::vector<std::string> env_s;
+  for (char** e = environ; *e != nullptr; ++e) env_s.emplace_back(*e);
+  auto set_default = [&](const std::string& key, const std::string& value) {
+    for (const std::string& e : env_s) {
+      if (e.rfind(key + "=", 0) == 0) return;
+    }
+    env_s.push_back(key + "=" + value);
+  };
+  set_default("LP_NUM_THREADS", std::to_string(threads_per_child));
+  set_default("OMP_NUM_THREADS", std::to_string(threads_per_child));
+  std::vector<char*> envp;
+  for (std::string& s : env_s) envp.push_back(s.data());
+  envp.push_back(nullptr);
+
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  const std::string log = (out / id.Log()).string();
+  if (!verbose) {
+    posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, log.c_str(),
+                                     O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    posix_spawn_file_actions_adddup2(&actions, STDOUT_FILENO, STDERR_FILENO);
+  }
+  pid_t pid = -1;
+  const int rc = posix_spawn(&pid, exe.c_str(), &actions, nullptr, argv.data(), envp.data());
+  posix_spawn_file_actions_destroy(&actions);
+  if (rc != 0) throw std::runtime_error("cannot start a trial process: " + std::string(std::strerror(rc)));
+  return pid;
+}
+
+std::string LastLine(const fs::path& path) {
+  std::ifstream in(path);
+  std::string line, last;
+  while (std::getline(in, line)) {
+    if (!line.empty()) last = line;
+  }
+  return last;
+}
+
+/// A trial whose process died without a result: recorded as that trial's failure (so the table
+/// counts it and a resume does not retry it forever; delete the folder to retry).
+void RecordCrash(const fs::path& out, const TrialId& id, const std::string& why) {
+  config::OutputDir dir(out / id.Dir(), /*force=*/true);
+  const json j = {{"format", "odil.run"}, {"version", 1}, {"complete", true},
+                  {"interrupted", false}, {"task", id.task}, {"method", id.method},
+                  {"condition", id.condition}, {"seed", id.seed}, {"success", false},
+                  {"failure_stage", "crash"}, {"failure_reason", why}};
+  WriteJsonFile(dir.staging() / "result.json", j);
+  dir.Commit();
+}
+
+std::string DescribeExit(int status) {
+  if (WIFSIGNALED(status)) return "killed by signal " + std::to_string(WTERMSIG(status)) + " (" + strsignal(WTERMSIG(status)) + ")";
+  if (WIFEXITED(status)) return "exited with status " + std::to_string(WEXITSTATUS(status));
+  return "ended abnormally";
+}
+
+struct ScheduleStats {
+  int run = 0;        // Trials this invocation ran to a result.
+  double wall_s = 0;  // Wall time of the trial phase.
+  bool interrupted = false;
+};
+
+ScheduleStats RunTrials(const fs::path& out, const std::vector<TrialId>& pending, int jobs,
+                        bool verbose, const ProgressLine& progress) {
+  ScheduleStats stats;
+  struct sigaction action {};
+  action.sa_handler = OnBenchInterrupt;
+  sigemptyset(&action.sa_mask);
+  action.sa_flags = 0;  // No SA_RESTART: waitpid returns on Ctrl-C.
+  struct sigaction previous {};
+  sigaction(SIGINT, &action, &previous);
+  const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
+  const int threads_per_child = std::max(1, static_cast<int>(cores) / jobs);
+
+  const auto start = Clock::now();
+  std::map<pid_t, Child> running;
+  std::size_t next = 0;
+  int done = 0, successes = 0;
+  const int total = static_cast<int>(pending.size());
+  auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
+  while (next < pending.size() || !running.empty()) {
+    while (!g_interrupted.load() && next < pending.size() && static_cast<int>(running.size()) < jobs) {
+      const TrialId& id = pending[next++];
+      running[SpawnTrial(out, id, verbose, threads_per_child)] = {-1, id, Clock::now()};
+    }
+    int status = 0;
+    const pid_t pid = waitpid(-1, &status, 0);
+    if (pid < 0) {
+      if (errno == EINTR) continue;  // Ctrl-C: stop launching, wait for the running ones.
+      break;
+    }
+    auto it = running.find(pid);
+    if (it == running.end()) continue;
+    const Child child = it->second;
+    running.erase(it);
+    std::optional<json> r = DoneResult(out, child.id);
+    std::string line;
+    if (!r && !g_interrupted.load()) {
+      const std::string why = "trial process " + DescribeExit(status) + ": " +
+                              LastLine(out / child.id.Log()) + " (log: " + child.id.Log().string() + ")";
+      RecordCrash(out, child.id, why);
+      r = DoneResult(out, child.id);
+    }
+    if (!r) continue;  // Interrupted before it finished: a resume runs it again.
+    ++done;
+    ++stats.run;
+    const bool ok = r->value("success", false);
+    successes += ok ? 1 : 0;
+    const double t = elapsed();
+    const double eta = done > 0 ? t / done * (total - done) : NAN;
+    char buffer[512];
+    std::string detail = ok ? "success" : "failure";
+    if (!ok) detail += " (" + r->value("failure_stage", std::string()) + ")";
+    std::snprintf(buffer, sizeof(buffer), "%d/%d trials, %d ok, elapsed %s, ETA %s, %.0f trials/h | %s: %s",
+                  done, total, successes, Duration(t).c_str(), Duration(eta).c_str(),
+                  t > 0 ? 3600.0 * done / t : 0.0, child.id.Key().c_str(), detail.c_str());
+    progress.Update(buffer);
+  }
+  progress.Finish();
+  sigaction(SIGINT, &previous, nullptr);
+  stats.wall_s = elapsed();
+  stats.interrupted = g_interrupted.load();
+  return stats;
+}
+
+// --- Tables -----------------------------------------------------------------------------------
+
+struct Cell {
+  int trials = 0;
+  int successes = 0;
+  std::vector<double> error_mm, error_deg, wall_s;
+  std::map<std::string, int> failure_stages;
+  std::map<std::string, int> failure_reasons;
+};
+
+double Median(std::vector<double> v) { return Percentile(std::move(v), 50.0); }
+
+std::vector<double> Finite(const std::vector<double>& v) {
+  std::vector<double> out;
+  for (double x : v) {
+    if (std::isfinite(x)) out.push_back(x);
+  }
+  return out;
+}
+
+std::string TopReason(const std::map<std::string, int>& reasons) {
+  std::string best;
+  int n = 0;
+  for (const auto& [reason, count] : reasons) {
+    if (count > n) {
+      best = reason;
+      n = count;
+    }
+  }
+  if (best.size() > 90) best = best.substr(0, 87) + "...";
+  return best.empty() ? "" : std::to_string(n) + "x " + best;
+}
+
+struct Aggregate {
+  std::vector<BenchTable> tables;
+  json trials = json::array();
+  std::map<std::string, Cell> cells;  // task/condition/method.
+  int found = 0, expected = 0;
+};
+
+Aggregate BuildTables(const fs::path& out, const Manifest& m, const std::vector<TrialId>& ids,
+                      const std::map<std::string, std::string>& demo_failures,
+                      const std::string& command, const std::string& throughput) {
+  Aggregate a;
+  a.expected = static_cast<int>(ids.size());
+  for (const TrialId& id : ids) {
+    const std::optional<json> r = DoneResult(out, id);
+    if (!r) continue;
+    ++a.found;
+    Cell& c = a.cells[id.task + "/" + id.condition + "/" + id.method];
+    ++c.trials;
+    const bool ok = r->value("success", false);
+    c.successes += ok ? 1 : 0;
+    if (r->contains("servo")) {
+      c.error_mm.push_back((*r)["servo"].value("final_error_mm", NAN));
+      c.error_deg.push_back((*r)["servo"].value("final_error_deg", NAN));
+    }
+    c.wall_s.push_back(r->value("wall_s", NAN));
+    if (!ok) {
+      ++c.failure_stages[r->value("failure_stage", std::string("?"))];
+      ++c.failure_reasons[r->value("failure_stage", std::string("?")) + ": " +
+                          r->value("failure_reason", std::string())];
+    }
+    json t = {{"task", id.task}, {"condition", id.condition}, {"method", id.method},
+              {"seed", id.seed}, {"success", ok},
+              {"failure_stage", r->value("failure_stage", std::string())},
+              {"failure_reason", r->value("failure_reason", std::string())},
+              {"wall_s", r->value("wall_s", json())},
+              {"folder", id.Dir().string()}};
+    if (r->contains("servo")) {
+      t["servo_error_mm"] = (*r)["servo"].value("final_error_mm", json());
+      t["servo_error_deg"] = (*r)["servo"].value("final_error_deg", json());
+      t["stages"] = (*r)["servo"].value("stages", json::array());
+      t["compute_time"] = (*r)["servo"].value("compute_time", json::object());
+    }
+    a.trials.push_back(t);
+  }
+
+  // Table II: success % per task (rows) x condition and method (columns), average last.
+  std::vector<BenchColumn> columns = {{"task"}};
+  for (const std::string& c : m.conditions) {
+    for (const std::string& method : m.methods) columns.push_back({c + " " + MethodLabel(method), "%", 0});
+  }
+  BenchTable table2("Task success (paper Table II, simulated)", columns);
+  std::vector<std::vector<double>> per_column(columns.size());
+  for (const auto& [task, source] : m.tasks) {
+    std::vector<BenchValue> row = {task};
+    std::size_t col = 1;
+    for (const std::string& c : m.conditions) {
+      for (const std::string& method : m.methods) {
+        const auto it = a.cells.find(task + "/" + c + "/" + method);
+        if (it == a.cells.end() || it->second.trials == 0) {
+          row.push_back(std::monostate{});
+        } else {
+          const double pct = 100.0 * it->second.successes / it->second.trials;
+          row.push_back(pct);
+          per_column[col].push_back(pct);
+        }
+        ++col;
+      }
+    }
+    table2.AddRow(row);
+  }
+  std::vector<BenchValue> average = {std::string("average")};
+  for (std::size_t col = 1; col < columns.size(); ++col) {
+    if (per_column[col].empty()) {
+      average.push_back(std::monostate{});
+    } else {
+      double s = 0;
+      for (double v : per_column[col]) s += v;
+      average.push_back(s / per_column[col].size());
+    }
+  }
+  table2.AddRow(average);
+  table2.SetCommand(command);
+  table2.AddNote(std::to_string(a.found) + " of " + std::to_string(a.expected) + " trials have results" +
+                 (m.shard_count > 1 ? " (shard " + std::to_string(m.shard_index) + "/" +
+                                          std::to_string(m.shard_count) + ")" : "") +
+                 "; " + std::to_string(m.trials) + " per cell, seeds " + std::to_string(m.first_seed) +
+                 ".." + std::to_string(m.first_seed + m.trials - 1) + ", the same for every method");
+  for (const auto& [task, why] : demo_failures) table2.AddNote(task + ": no demonstration (" + why + ")");
+  if (!throughput.empty()) table2.AddNote(throughput);
+  table2.AddNote("Machine: " + CpuModel() + ", load " + LoadAverage());
+  table2.SetMeta("trials_per_cell", m.trials);
+  table2.SetMeta("first_seed", m.first_seed);
+  table2.SetMeta("shard", {{"index", m.shard_index}, {"count", m.shard_count}});
+
+  // Per method, over all its cells.
+  BenchTable per_method("Per method",
+                        {{"method"}, {"cells"}, {"trials"}, {"success (mean of cells)", "%", 1},
+                         {"servo error median", "mm", 2}, {"servo error p90", "mm", 2},
+                         {"rotation error median", "deg", 2}, {"trial wall median", "s", 1},
+                         {"failures by stage"}});
+  for (const std::string& method : m.methods) {
+    int cells = 0, trials = 0;
+    double pct_sum = 0;
+    std::vector<double> mm, deg, wall;
+    std::map<std::string, int> stages;
+    for (const auto& [key, c] : a.cells) {
+      if (key.substr(key.rfind('/') + 1) != method || c.trials == 0) continue;
+      ++cells;
+      trials += c.trials;
+      pct_sum += 100.0 * c.successes / c.trials;
+      mm.insert(mm.end(), c.error_mm.begin(), c.error_mm.end());
+      deg.insert(deg.end(), c.error_deg.begin(), c.error_deg.end());
+      wall.insert(wall.end(), c.wall_s.begin(), c.wall_s.end());
+      for (const auto& [s, n] : c.failure_stages) stages[s] += n;
+    }
+    std::string by_stage;
+    for (const auto& [s, n] : stages) by_stage += (by_stage.empty() ? "" : ", ") + s + " " + std::to_string(n);
+    mm = Finite(mm);
+    deg = Finite(deg);
+    wall = Finite(wall);
+    per_method.AddRow({MethodLabel(method), static_cast<std::int64_t>(cells),
+                       static_cast<std::int64_t>(trials),
+                       cells > 0 ? BenchValue(pct_sum / cells) : BenchValue(std::monostate{}),
+                       Median(mm), Percentile(mm, 90.0), Median(deg), Median(wall),
+                       by_stage.empty() ? std::string("-") : by_stage});
+  }
+  per_method.SetCommand(command);
+  per_method.AddNote("servo error: the evaluator's true TCP error when the servo stopped, against "
+                     "the true test bottleneck (every trial, failures included)");
+
+  // Every cell, with where its failures came from.
+  BenchTable cells_table("Cells", {{"task"}, {"condition"}, {"method"}, {"trials"}, {"success", "%", 0},
+                                   {"servo error median", "mm", 2}, {"rotation median", "deg", 2},
+                                   {"wall median", "s", 1}, {"most common failure"}});
+  for (const auto& [task, source] : m.tasks) {
+    for (const std::string& c : m.conditions) {
+      for (const std::string& method : m.methods) {
+        const auto it = a.cells.find(task + "/" + c + "/" + method);
+        if (it == a.cells.end()) continue;
+        const Cell& cell = it->second;
+        std::vector<double> mm = cell.error_mm, deg = cell.error_deg;
+        mm = Finite(mm);
+        deg = Finite(deg);
+        cells_table.AddRow({task, c, MethodLabel(method), static_cast<std::int64_t>(cell.trials),
+                            100.0 * cell.successes / std::max(1, cell.trials), Median(mm), Median(deg),
+                            Median(cell.wall_s), TopReason(cell.failure_reasons)});
+      }
+    }
+  }
+  cells_table.SetCommand(command);
+  a.tables = {table2, per_method, cells_table};
+  return a;
+}
+
+report::Table ToReportTable(const BenchTable& t) {
+  report::Table r;
+  for (const BenchColumn& c : t.columns()) r.header.push_back(c.unit.empty() ? c.name : c.name + " (" + c.unit + ")");
+  for (const auto& row : t.rows()) {
+    std::vector<std::string> cells;
+    for (std::size_t i = 0; i < row.size(); ++i) {
+      const BenchValue& v = row[i];
+      if (const auto* s = std::get_if<std::string>(&v)) {
+        cells.push_back(*s);
+      } else if (const auto* n = std::get_if<std::int64_t>(&v)) {
+        cells.push_back(std::to_string(*n));
+      } else if (const auto* d = std::get_if<double>(&v); d && std::isfinite(*d)) {
+        char b[64];
+        std::snprintf(b, sizeof(b), "%.*f", t.columns()[i].precision, *d);
+        cells.push_back(b);
+      } else {
+        cells.push_back("-");
+      }
+    }
+    r.rows.push_back(cells);
+  }
+  r.caption = t.title();
+  return r;
+}
+
+/// report.html: the tables, per task x condition the servo error of every trial per method,
+/// and a link to each trial's own report.
+void WriteIndex(const fs::path& out, const Manifest& m, const Aggregate& a, const std::string& command) {
+  report::HtmlReport html("odil bench tasks");
+  html.AddParagraph("Command: " + command);
+  for (const BenchTable& t : a.tables) {
+    html.AddHeading(t.title());
+    html.AddTable(ToReportTable(t));
+    for (const std::string& note : t.notes()) html.AddParagraph(note);
+  }
+  for (const auto& [task, source] : m.tasks) {
+    for (const std::string& c : m.conditions) {
+      report::LinePlot plot;
+      plot.title = task + ", " + c + ": final servo error per trial";
+      plot.x_label = "seed";
+      plot.y_label = "servo error";
+      plot.y_unit = "mm";
+      plot.markers = true;
+      std::vector<report::Link> links;
+      for (const std::string& method : m.methods) {
+        report::PlotSeries s;
+        s.name = MethodLabel(method);
+        for (const json& t : a.trials) {
+          if (t["task"] != task || t["condition"] != c || t["method"] != method) continue;
+          const double mm = t.value("servo_error_mm", json(NAN)).is_number() ? t["servo_error_mm"].get<double>() : NAN;
+          s.x.push_back(t["seed"].get<double>());
+          s.y.push_back(mm);
+          const std::string folder = t["folder"].get<std::string>();
+          const bool has_report = m.trial_reports && t["failure_stage"] != "crash";
+          links.push_back({MethodLabel(method) + " seed " + std::to_string(t["seed"].get<int>()) +
+                               (t["success"].get<bool>() ? ": success" : ": failure (" + t["failure_stage"].get<std::string>() + ")"),
+                           folder + (has_report ? "/report.html" : "/result.json")});
+        }
+        if (!s.x.empty()) plot.series.push_back(s);
+      }
+      if (links.empty()) continue;
+      html.AddHeading(task + ", " + c);
+      if (report::HasData(plot)) html.AddPlot(plot);
+      html.AddLinks(links);
+    }
+  }
+  html.AddLinks({{"results.md", "results.md"}, {"results.json", "results.json"}, {"bench.json", "bench.json"}});
+  html.Write(out / "report.html");
+}
+
+void WriteResults(const fs::path& out, const Manifest& m, const Aggregate& a, const std::string& command) {
+  std::string markdown;
+  json tables = json::array();
+  for (const BenchTable& t : a.tables) {
+    if (!markdown.empty()) markdown += "\n";
+    markdown += t.ToMarkdown();
+    tables.push_back(t.ToJson());
+  }
+  report::WriteFileAtomically(out / "results.md", markdown);
+  WriteJsonFile(out / "results.json", {{"format", "odil.bench"}, {"version", 1}, {"tables", tables},
+                                       {"manifest", m.ToJson()}, {"trials", a.trials}});
+  WriteIndex(out, m, a, command);
+}
+
+std::string CommandLine(const BenchTasksArgs& args, const Manifest& m) {
+  std::vector<std::string> argv = {"odil", "bench", "tasks"};
+  if (args.quick) argv.push_back("--quick");
+  std::string tasks, conditions, methods;
+  for (const auto& [name, source] : m.tasks) tasks += (tasks.empty() ? "" : ",") + source;
+  for (const auto& c : m.conditions) conditions += (conditions.empty() ? "" : ",") + c;
+  for (const auto& x : m.methods) methods += (methods.empty() ? "" : ",") + x;
+  argv.insert(argv.end(), {"--trials", std::to_string(m.trials), "--tasks", tasks, "--conditions",
+                           conditions, "--methods", methods, "--first-seed", std::to_string(m.first_seed)});
+  if (m.shard_count > 1) argv.insert(argv.end(), {"--shard", args.shard});
+  if (args.jobs > 0) argv.insert(argv.end(), {"--jobs", std::to_string(args.jobs)});
+  argv.insert(argv.end(), {"--out", args.out});
+  return ShellJoin(argv);
+}
+
+void RunBenchTasks(const BenchTasksArgs& args_in) {
+  BenchTasksArgs args = args_in;
+  if (!args.trial.empty()) {
+    RunOneTrial(args);
+    return;
+  }
+  if (args.trials == 0) args.trials = args.quick ? 2 : 10;
+  const Manifest manifest = ManifestFromArgs(args);
+  const int jobs = args.jobs > 0 ? args.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const ProgressLine log(args.quiet ? ProgressLine::kQuiet : ProgressLine::kNormal, "[bench tasks] ");
+  const fs::path out = fs::absolute(args.out);
+  PrepareFolder(out, manifest, args.force, log);
+  const FolderLock lock(out);
+  RemoveStaleStaging(out);
+  const std::string command = CommandLine(args, manifest);
+  std::printf("%s\n", command.c_str());
+  std::fflush(stdout);
+
+  const std::map<std::string, std::string> demo_failures = EnsureDemos(out, manifest, log);
+  const std::vector<TrialId> mine = ShardTrials(manifest);
+  std::vector<TrialId> pending;
+  for (const TrialId& id : mine) {
+    if (demo_failures.count(id.task) == 0 && !DoneResult(out, id)) pending.push_back(id);
+  }
+  log.Line(std::to_string(mine.size()) + " trials in this " +
+           (manifest.shard_count > 1 ? "shard" : "benchmark") + ", " +
+           std::to_string(mine.size() - pending.size()) + " already done, " +
+           std::to_string(pending.size()) + " to run with " + std::to_string(jobs) + " parallel processes");
+  const ScheduleStats stats = RunTrials(out, pending, jobs, args.verbose, log);
+
+  std::string throughput;
+  if (stats.run > 0) {
+    char b[256];
+    std::snprintf(b, sizeof(b), "Throughput: %d trials in %.0f s with %d processes = %.0f trials/hour "
+                  "(%.1f s of wall time per trial per process)", stats.run, stats.wall_s, jobs,
+                  3600.0 * stats.run / stats.wall_s, stats.wall_s * jobs / stats.run);
+    throughput = b;
+  }
+  const Aggregate a = BuildTables(out, manifest, mine, demo_failures, command, throughput);
+  WriteResults(out, manifest, a, command);
+  std::printf("\n");
+  for (const BenchTable& t : a.tables) std::printf("%s\n", t.ToMarkdown().c_str());
+  std::printf("Wrote %s/results.md, results.json, report.html\n", out.string().c_str());
+  if (stats.interrupted) {
+    throw std::runtime_error("interrupted: " + std::to_string(a.found) + " of " + std::to_string(a.expected) +
+                             " trials have results; run the same command again to resume");
+  }
+}
+
+// --- Merge ------------------------------------------------------------------------------------
+
+struct MergeArgs {
+  std::vector<std::string> inputs;
+  std::string out;
+  bool force = false;
+};
+
+void RunMerge(const MergeArgs& args) {
+  if (args.inputs.empty()) throw std::runtime_error("give the shard folders to merge");
+  std::optional<Manifest> merged;
+  std::vector<fs::path> inputs;
+  for (const std::string& in : args.inputs) {
+    const fs::path path = fs::path(in) / "bench.json";
+    const std::optional<json> j = ReadJson(path);
+    if (!j) throw std::runtime_error(path.string() + ": missing or not JSON (not an `odil bench tasks` folder)");
+    Manifest m = Manifest::FromJson(*j, path.string());
+    m.shard_index = 1;
+    m.shard_count = 1;
+    if (merged && !merged->Difference(m).empty()) {
+      throw std::runtime_error(in + ": a different benchmark than " + args.inputs[0] + " (" +
+                               merged->Difference(m) + ")");
+    }
+    if (!merged) merged = m;
+    inputs.push_back(in);
+  }
+  config::OutputDir out(args.out, args.force);
+  const ProgressLine log(ProgressLine::kNormal, "[bench tasks-merge] ");
+  std::error_code ec;
+  int copied = 0, duplicates = 0;
+  for (const fs::path& in : inputs) {
+    if (!fs::exists(out.staging() / "demos", ec) && fs::exists(in / "demos", ec)) {
+      fs::copy(in / "demos", out.staging() / "demos", fs::copy_options::recursive, ec);
+    }
+    for (const TrialId& id : AllTrials(*merged)) {
+      if (!DoneResult(in, id)) continue;
+      if (fs::exists(out.staging() / id.Dir(), ec)) {
+        ++duplicates;
+        continue;
+      }
+      fs::create_directories((out.staging() / id.Dir()).parent_path(), ec);
+      fs::copy(in / id.Dir(), out.staging() / id.Dir(), fs::copy_options::recursive, ec);
+      if (ec) throw std::runtime_error((in / id.Dir()).string() + ": cannot copy: " + ec.message());
+      ++copied;
+    }
+  }
+  WriteJsonFile(out.staging() / "bench.json", merged->ToJson());
+  std::vector<std::string> argv = {"odil", "bench", "tasks-merge", "--out", args.out};
+  argv.insert(argv.end(), args.inputs.begin(), args.inputs.end());
+  const std::string command = ShellJoin(argv);
+  const Aggregate a = BuildTables(out.staging(), *merged, AllTrials(*merged), {}, command, "");
+  WriteResults(out.staging(), *merged, a, command);
+  out.Commit();
+  log.Line("merged " + std::to_string(copied) + " trials from " + std::to_string(inputs.size()) +
+           " folders" + (duplicates ? " (" + std::to_string(duplicates) + " duplicates skipped)" : ""));
+  for (const BenchTable& t : a.tables) std::printf("%s\n", t.ToMarkdown().c_str());
+}
+
+}  // namespace
+
+void RegisterBenchTasks(CLI::App& bench) {
+  {
+    auto args = std::make_shared<BenchTasksArgs>();
+    CLI::App* cmd = bench.add_subcommand(
+        "tasks", "Paper Table II in simulation: tasks x conditions x methods, N trials each");
+    cmd->add_flag("--quick", args->quick, "Condition 4dof only, 2 trials per cell (CI smoke run)");
+    cmd->add_option("--trials", args->trials, "Trials per task x condition x method (default 10 as in the paper; 2 with --quick)");
+    cmd->add_option("--tasks", args->tasks, "Comma-separated task names or task files (default: all built-in)");
+    cmd->add_option("--conditions", args->conditions, "Comma-separated: 4dof,4dof+,6dof+ (default: all)");
+    cmd->add_option("--methods", args->methods, "Comma-separated: odil,fgr_icp,dinobot,robotap (default: all)");
+    cmd->add_option("--first-seed", args->first_seed, "Seed of the first trial of each cell (then +1, +2, ...)");
+    cmd->add_option("--jobs", args->jobs, "Trials run in parallel processes (default: the number of cores)");
+    cmd->add_option("--shard", args->shard, "Run only slice i of n (1-based, e.g. 2/4); merge with tasks-merge");
+    cmd->add_option("--out", args->out, "Benchmark folder (resumed if it holds the same benchmark)")->required();
+    cmd->add_flag("--force", args->force, "Start over in an --out folder that holds something else");
+    cmd->add_flag("--no-trial-reports", args->no_trial_reports, "Write only result.json per trial");
+    cmd->add_flag("--quiet", args->quiet, "No progress lines (the tables are still printed)");
+    cmd->add_flag("--verbose", args->verbose, "Show every trial's own progress instead of logging it to logs/");
+    cmd->add_option("--trial", args->trial, "(internal) run one trial TASK/CONDITION/METHOD/SEED")->group("");
+    cmd->callback([args] { RunBenchTasks(*args); });
+  }
+  {
+    auto args = std::make_shared<MergeArgs>();
+    CLI::App* cmd = bench.add_subcommand(
+        "tasks-merge", "Combine the folders of `odil bench tasks --shard i/n` runs into one table");
+    cmd->add_option("inputs", args->inputs, "Shard folders")->required();
+    cmd->add_option("--out", args->out, "Merged folder to write")->required();
+    cmd->add_flag("--force", args->force, "Replace an existing --out folder");
+    cmd->callback([args] { RunMerge(*args); });
+  }
+}
+
+}  // namespace odil::app

@@ -1,0 +1,49 @@
+#include "progress_line.h"
+
+#include <unistd.h>
+
+#include <cstdio>
+
+namespace odil::app {
+
+ProgressLine::ProgressLine(Level level, std::string prefix)
+    : level_(level),
+      prefix_(std::move(prefix)),
+      tty_(isatty(STDERR_FILENO) == 1),
+      start_(std::chrono::steady_clock::now()) {}
+
+double ProgressLine::elapsed_s() const {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+}
+
+void ProgressLine::Line(const std::string& text) const {
+  if (level_ == kQuiet) return;
+  Finish();
+  std::fprintf(stderr, "%s%s\n", prefix_.c_str(), text.c_str());
+  std::fflush(stderr);
+}
+
+void ProgressLine::Detail(const std::string& text) const {
+  if (level_ == kVerbose) Line(text);
+}
+
+void ProgressLine::Update(const std::string& text) const {
+  if (level_ == kQuiet) return;
+  if (tty_) {
+    // \r + erase line: the status stays one line however often it changes.
+    std::fprintf(stderr, "\r\033[2K%s%s", prefix_.c_str(), text.c_str());
+    pending_ = true;
+  } else {
+    std::fprintf(stderr, "%s%s\n", prefix_.c_str(), text.c_str());
+  }
+  std::fflush(stderr);
+}
+
+void ProgressLine::Finish() const {
+  if (pending_) {
+    std::fputc('\n', stderr);
+    pending_ = false;
+  }
+}
+
+}  // namespace odil::app

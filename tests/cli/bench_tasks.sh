@@ -1,0 +1,64 @@
+# odil bench tasks --quick end to end on one task, then what makes a long evaluation practical:
+# resume (a second run does nothing), shards + merge give the same table as one run, Ctrl-C-free
+# bad inputs (a folder that is not a benchmark, a different benchmark, a bad shard) are refused.
+source "$(dirname "$0")/lib.bash"
+
+OUT="$WORK/bench"
+# The quick variant, restricted to one task so that CI stays fast (4 trials, both cores).
+"$ODIL" bench tasks --quick --trials 1 --tasks lift_rack --out "$OUT" > "$WORK/bench.log" 2> "$WORK/bench.err" \
+  || fail "bench tasks failed: $(tail -5 "$WORK/bench.err")"
+grep -q "Task success (paper Table II, simulated)" "$WORK/bench.log" || fail "no Table II printed"
+grep -q "^odil bench tasks --quick" "$WORK/bench.log" || fail "the command line is printed first"
+grep -q "trials/hour" "$WORK/bench.log" || fail "throughput is printed"
+grep -q "ETA" "$WORK/bench.err" || fail "progress shows an ETA"
+for f in results.md results.json report.html bench.json demos/lift_rack/demo.yaml; do
+  [ -s "$OUT/$f" ] || fail "bench tasks wrote no $f"
+done
+python3 - "$OUT/results.json" <<'PY'
+import json, os, sys
+r = json.load(open(sys.argv[1]))
+assert r['format'] == 'odil.bench', r['format']
+trials = r['trials']
+assert sorted(t['method'] for t in trials) == ['dinobot', 'fgr_icp', 'odil', 'robotap'], trials
+for t in trials:
+    assert t['task'] == 'lift_rack' and t['condition'] == '4dof' and t['seed'] == 1, t
+    assert t['failure_stage'] != 'crash', t
+    assert (t['failure_reason'] == '') == t['success'], t
+    folder = os.path.join(os.path.dirname(sys.argv[1]), t['folder'])
+    assert os.path.isfile(os.path.join(folder, 'report.html')), folder
+odil = [t for t in trials if t['method'] == 'odil'][0]
+assert odil['success'], odil
+table = r['tables'][0]
+assert table['title'].startswith('Task success'), table['title']
+assert table['rows'][0]['4dof ODIL'] == 100, table['rows'][0]
+print('bench ok: ' + ', '.join('%s %s' % (t['method'], 'ok' if t['success'] else t['failure_stage']) for t in trials))
+PY
+
+# Resume: the same command finds every trial done and runs none.
+"$ODIL" bench tasks --quick --trials 1 --tasks lift_rack --out "$OUT" > /dev/null 2> "$WORK/resume.err"
+grep -q "4 already done, 0 to run" "$WORK/resume.err" || fail "resume: $(cat "$WORK/resume.err")"
+
+# Shards: 1/2 and 2/2 of two open-loop trials, merged, give the one-run table.
+"$ODIL" bench tasks --trials 2 --tasks lift_rack --conditions 4dof --methods fgr_icp --shard 1/2 \
+  --out "$WORK/s1" --quiet > /dev/null
+"$ODIL" bench tasks --trials 2 --tasks lift_rack --conditions 4dof --methods fgr_icp --shard 2/2 \
+  --out "$WORK/s2" --quiet > /dev/null
+[ "$(find "$WORK/s1/trials" -name result.json | wc -l)" == 1 ] || fail "shard 1/2 ran one trial"
+"$ODIL" bench tasks-merge --out "$WORK/merged" "$WORK/s1" "$WORK/s2" > "$WORK/merge.log" 2>&1
+python3 - "$WORK/merged/results.json" "$WORK/s1/results.json" <<'PY'
+import json, sys
+merged = json.load(open(sys.argv[1]))
+assert sorted(t['seed'] for t in merged['trials']) == [1, 2], merged['trials']
+shard = json.load(open(sys.argv[2]))
+assert [t['seed'] for t in shard['trials']] == [1], shard['trials']
+PY
+
+# Bad inputs: one line naming the problem, nothing overwritten.
+mkdir -p "$WORK/mine"; echo precious > "$WORK/mine/data.txt"
+expect_fail "not an \`odil bench tasks\` folder" "$ODIL" bench tasks --quick --out "$WORK/mine" --quiet
+[ "$(cat "$WORK/mine/data.txt")" == precious ] || fail "a user's file was touched"
+expect_fail "different benchmark" "$ODIL" bench tasks --trials 3 --tasks lift_rack --out "$OUT" --quiet
+expect_fail "--shard 3/2" "$ODIL" bench tasks --shard 3/2 --out "$WORK/x" --quiet
+expect_fail "unknown task" "$ODIL" bench tasks --tasks no_such_task --out "$WORK/y" --quiet
+expect_fail "different benchmark" "$ODIL" bench tasks-merge --out "$WORK/m2" "$WORK/s1" "$OUT"
+echo ok
