@@ -134,7 +134,14 @@ json TrialResultToJson(const trial::TrialResult& r, const std::string& demo_path
   json placement = {{"condition", tasks::ToString(r.placement.condition)},
                     {"seed", r.placement.seed},
                     {"yaw_deg", r.placement.yaw_rad * 180.0 / M_PI},
-                    {"offset_m", {r.placement.offset_m.x(), r.placement.offset_m.y()}}};
+                    {"offset_m", {r.placement.offset_m.x(), r.placement.offset_m.y()}},
+                    {"tilt_deg", {r.placement.tilt_rad.x() * 180.0 / M_PI,
+                                  r.placement.tilt_rad.y() * 180.0 / M_PI}},
+                    {"distractors", r.placement.distractors},
+                    {"occluder", r.placement.occluder},
+                    {"occluded_fraction_estimate", r.placement.occluded_fraction},
+                    {"support", r.placement.support},
+                    {"note", r.placement.note}};
   json phases = json::array();
   for (const coordination::Phase& p : r.phases) {
     phases.push_back({{"arm", robot::ToString(p.arm)},

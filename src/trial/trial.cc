@@ -163,10 +163,10 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
   // --- Set-up (ground truth allowed: this is the experimenter placing things) -------------
   sim::WorldOptions world_options = options.world;
   world_options.seed = options.seed;
-  std::unique_ptr<sim::World> world = tasks::MakeWorld(task, world_options);
-  const Pose X_RO_demo = world->ObjectPose(task.task_object);  // As in the demo's world.
   result.placement = tasks::SampleTestPlacement(task, options.condition, options.seed);
-  tasks::ApplyTestPlacement(*world, result.placement);
+  Pose X_RO_demo;  // The task object as the demo's world had it.
+  std::unique_ptr<sim::World> world =
+      tasks::MakeTestWorld(task, &result.placement, world_options, &X_RO_demo);
   const Pose X_RO_test = world->ObjectPose(task.task_object);
   const Pose X_RBt_true = tasks::TrueTestBottleneck(X_RO_demo, X_RO_test, demo.X_RB);
   const robot::Arm arm = task.servo_arm;

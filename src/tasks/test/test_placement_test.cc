@@ -5,6 +5,12 @@
 #include <gtest/gtest.h>
 
 #include "odil/geometry/so3.h"
+#include "odil/sim/world.h"
+
+#include <opencv2/core.hpp>
+
+#include <algorithm>
+#include <cstdio>
 
 namespace odil::tasks {
 namespace {
@@ -76,13 +82,133 @@ TEST(TestPlacement, ObjectsMovedTogetherKeepTheirRelativePose) {
   }
 }
 
-TEST(TestPlacement, ConditionsNotYetImplementedAreRefused) {
-  const TaskSpec task = LoadTask("lift_rack");
-  EXPECT_THROW(SampleTestPlacement(task, Condition::k4DofPlus, 0), std::invalid_argument);
-  EXPECT_THROW(SampleTestPlacement(task, Condition::k6DofPlus, 0), std::invalid_argument);
+TEST(TestPlacement, ConditionNames) {
   EXPECT_EQ(ConditionFromString("4dof"), Condition::k4Dof);
+  EXPECT_EQ(ConditionFromString("4dof+"), Condition::k4DofPlus);
   EXPECT_EQ(ConditionFromString("6dof+"), Condition::k6DofPlus);
   EXPECT_THROW(ConditionFromString("5dof"), std::invalid_argument);
+}
+
+// The + conditions keep the 4dof draw of a seed (same yaw and offset), and add to it.
+TEST(TestPlacement, ConditionsShareTheSeedsPlacement) {
+  const TaskSpec task = LoadTask("lift_rack");
+  for (std::uint64_t seed : {1u, 5u, 9u}) {
+    const TestPlacement a = SampleTestPlacement(task, Condition::k4Dof, seed);
+    const TestPlacement b = SampleTestPlacement(task, Condition::k4DofPlus, seed);
+    const TestPlacement c = SampleTestPlacement(task, Condition::k6DofPlus, seed);
+    EXPECT_EQ(a.yaw_rad, b.yaw_rad);
+    EXPECT_EQ(a.yaw_rad, c.yaw_rad);
+    EXPECT_EQ(a.offset_m, c.offset_m);
+    EXPECT_TRUE(a.X_RO.at("rack").isApprox(b.X_RO.at("rack"), 0.0, 0.0));
+    EXPECT_TRUE(a.distractors.empty() && a.occluder.empty() && a.support.empty());
+    EXPECT_EQ(a.scene.objects.size(), task.scene.objects.size());
+  }
+}
+
+TEST(TestPlacement, SixDofPlusTiltsUpToThirtyDegreesOnASupport) {
+  const TaskSpec task = LoadTask("insert_pencil");
+  const Pose X_RO_scene = task.scene.objects[*task.scene.FindObject("sharpener")].X_RO;
+  const double max_tilt = 30.0 * M_PI / 180.0;
+  double largest = 0.0;
+  Eigen::Vector2d extremes = Eigen::Vector2d::Zero();
+  for (std::uint64_t seed = 0; seed < 150; ++seed) {
+    SCOPED_TRACE("seed " + std::to_string(seed));
+    const TestPlacement p = SampleTestPlacement(task, Condition::k6DofPlus, seed);
+    const Pose& X_RO = p.X_RO.at("sharpener");
+    // The tilt is the angle between the object's z and the vertical (the scene pose is level).
+    const double tilt = std::acos(std::clamp(
+        (X_RO.rotation() * Eigen::Vector3d::UnitZ()).z(), -1.0, 1.0));
+    EXPECT_LE(tilt, max_tilt + 1e-12);
+    EXPECT_NEAR(tilt, p.tilt_rad.norm(), 0.06);  // Rx then Ry compose to about the norm.
+    largest = std::max(largest, tilt);
+    extremes = extremes.cwiseMax(p.tilt_rad.cwiseAbs());
+    // The object lies on the support's top face: same position, same tilt.
+    ASSERT_EQ(p.support, "tilt_support");
+    const auto support = p.scene.FindObject(p.support);
+    ASSERT_TRUE(support.has_value());
+    const Pose& X_R_top = p.scene.objects[*support].X_RO;
+    EXPECT_LT((X_R_top.translation() - X_RO.translation()).norm(), 1e-12);
+    EXPECT_NEAR((X_R_top.rotation() * Eigen::Vector3d::UnitZ())
+                    .dot(X_RO.rotation() * Eigen::Vector3d::UnitZ()), 1.0, 1e-12);
+    EXPECT_FALSE(p.scene.objects[*support].object.free);
+    // Raised so that nothing dips below the table (z = 0), by no more than the tilt requires.
+    EXPECT_GE(X_RO.translation().z(), X_RO_scene.translation().z());
+    EXPECT_LT(X_RO.translation().z(), 0.2);
+  }
+  EXPECT_GT(largest, 0.95 * max_tilt);
+  EXPECT_GT(extremes.minCoeff(), 0.9 * max_tilt);  // Both axes are used.
+}
+
+// Distractors, one of them the task object's shape with another print, on free table spots.
+TEST(TestPlacement, FourDofPlusAddsDistractorsAndAnOccluder) {
+  for (const char* name : {"lift_rack", "insert_pencil"}) {
+    const TaskSpec task = LoadTask(name);
+    int with_similar = 0, with_occluder = 0, changed_table = 0;
+    for (std::uint64_t seed = 1; seed <= 20; ++seed) {
+      SCOPED_TRACE(std::string(name) + " seed " + std::to_string(seed));
+      const TestPlacement p = SampleTestPlacement(task, Condition::k4DofPlus, seed);
+      EXPECT_GE(p.distractors.size(), 2u) << p.note;
+      EXPECT_TRUE(p.support.empty());
+      const sim::ObjectInstance& target = p.scene.objects[*p.scene.FindObject(task.task_object)];
+      for (const std::string& d : p.distractors) {
+        const sim::ObjectInstance& o = p.scene.objects[*p.scene.FindObject(d)];
+        EXPECT_FALSE(o.task_object);
+        // Off the task object: farther than the objects' sizes allow to touch (the sampler
+        // keeps 3 cm between bounding circles; 0.1 m is far below any pair here).
+        EXPECT_GT((o.X_RO.translation() - target.X_RO.translation()).head<2>().norm(), 0.1);
+        if (o.object.mjcf_fragment == target.object.mjcf_fragment) {
+          ++with_similar;
+          EXPECT_NE(o.texture_seed_offset, target.texture_seed_offset);
+        }
+      }
+      if (!p.occluder.empty()) {
+        ++with_occluder;
+        EXPECT_GE(p.occluded_fraction, 0.15);
+        EXPECT_LE(p.occluded_fraction, 0.45);
+      }
+      changed_table += p.scene.table_material.texture.seed != task.scene.table_material.texture.seed;
+    }
+    EXPECT_GE(with_similar, 15) << name;
+    EXPECT_GE(with_occluder, 18) << name;
+    EXPECT_GE(changed_table, 19) << name;
+  }
+}
+
+// In the rendered world the occluder hides part of the task object's global-camera mask (and
+// not all of it), the objects rest where the placement put them, and the tilted object stays on
+// its support.
+TEST(TestPlacement, OccluderOverlapsTheRenderedMaskAndObjectsRest) {
+  const TaskSpec task = LoadTask("insert_pencil");
+  for (Condition condition : {Condition::k4DofPlus, Condition::k6DofPlus}) {
+    for (std::uint64_t seed : {2u, 3u}) {
+      SCOPED_TRACE(std::string(ToString(condition)) + " seed " + std::to_string(seed));
+      TestPlacement p = SampleTestPlacement(task, condition, seed);
+      ASSERT_FALSE(p.occluder.empty()) << p.note;
+      sim::WorldOptions options;
+      options.seed = seed;
+      options.sensor_noise = false;
+      Pose X_RO_demo;
+      std::unique_ptr<sim::World> world = MakeTestWorld(task, &p, options, &X_RO_demo);
+      const Pose X_RO = world->ObjectPose(task.task_object);
+      EXPECT_LT((X_RO.translation() - p.X_RO.at(task.task_object).translation()).norm(), 0.004);
+      EXPECT_LT(geometry::RotationDistance(X_RO, p.X_RO.at(task.task_object)), 0.03);
+      // The reference pose is the scene's (the demo's) up to settling.
+      const Pose& X_RO_scene = task.scene.objects[*task.scene.FindObject(task.task_object)].X_RO;
+      EXPECT_LT((X_RO_demo.translation() - X_RO_scene.translation()).norm(), 0.004);
+      const int global = world->CameraIndex(task.scene.global_camera.name);
+      ASSERT_GE(global, 0);
+      const int visible = cv::countNonZero(world->CaptureCamera(global, true).task_mask);
+      world->SetObjectPose(p.occluder, Pose::FromTranslation(Eigen::Vector3d(0.1, 0.55, 0.0)));
+      const int unoccluded = cv::countNonZero(world->CaptureCamera(global, true).task_mask);
+      ASSERT_GT(unoccluded, 200);
+      const double hidden = 1.0 - static_cast<double>(visible) / unoccluded;
+      std::printf("  %s seed %llu: occluder hides %.0f%% of %d pixels (estimated %.0f%%)\n",
+                  ToString(condition), static_cast<unsigned long long>(seed), 100 * hidden,
+                  unoccluded, 100 * p.occluded_fraction);
+      EXPECT_GT(hidden, 0.05);
+      EXPECT_LT(hidden, 0.75);
+    }
+  }
 }
 
 TEST(TestPlacement, TrueTestBottleneckMovesWithTheObject) {
