@@ -192,9 +192,18 @@ TEST(TestPlacement, OccluderOverlapsTheRenderedMaskAndObjectsRest) {
       const Pose X_RO = world->ObjectPose(task.task_object);
       EXPECT_LT((X_RO.translation() - p.X_RO.at(task.task_object).translation()).norm(), 0.004);
       EXPECT_LT(geometry::RotationDistance(X_RO, p.X_RO.at(task.task_object)), 0.03);
-      // The reference pose is the scene's (the demo's) up to settling.
-      const Pose& X_RO_scene = task.scene.objects[*task.scene.FindObject(task.task_object)].X_RO;
-      EXPECT_LT((X_RO_demo.translation() - X_RO_scene.translation()).norm(), 0.004);
+      // The reference pose, inferred from the settled test pose, is the demo world's settled
+      // pose (what the 4dof path reads directly) up to the difference of two settlings.
+      TestPlacement plain = SampleTestPlacement(task, Condition::k4Dof, seed);
+      Pose X_RO_demo_settled;
+      (void)MakeTestWorld(task, &plain, options, &X_RO_demo_settled);
+      const double dt = (X_RO_demo.translation() - X_RO_demo_settled.translation()).norm();
+      const double dr = geometry::RotationDistance(X_RO_demo, X_RO_demo_settled);
+      std::printf("  %s seed %llu: inferred demo pose vs settled: %.3f mm, %.3f deg\n",
+                  ToString(condition), static_cast<unsigned long long>(seed), 1e3 * dt,
+                  dr * 180.0 / M_PI);
+      EXPECT_LT(dt, 0.001);
+      EXPECT_LT(dr, 0.2 * M_PI / 180.0);
       const int global = world->CameraIndex(task.scene.global_camera.name);
       ASSERT_GE(global, 0);
       const int visible = cv::countNonZero(world->CaptureCamera(global, true).task_mask);
