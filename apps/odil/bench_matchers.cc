@@ -1,7 +1,8 @@
 // odil bench matchers: the paper's Table I protocol (Section IV-A) on rendered data. For each
 // benchmark object, the right arm's wrist camera Cw is put by IK at a bottleneck pose looking at
 // the object and at 25 4-DoF offsets from it; K noisy images per pose are compared with the
-// bottleneck image by perception::WristPoseEstimator (stage two), with SIFT / ORB / AKAZE,
+// bottleneck image by perception::WristPoseEstimator (stage two), with SIFT / ORB / AKAZE (and,
+// given --weights-dir, the learned XFeat + MNN and XFeat + LighterGlue, docs/learned-matcher.md),
 // without RANSAC or weights (the paper's protocol) and with them (odil's stage two). Errors of
 // δT^Cw_O against the true wrist-camera poses give CV, ME, CRE and SSE; a second table measures
 // the live segmenter (perception::ClusterSegmenter, global camera) against the rendered mask,
@@ -19,6 +20,7 @@
 #include <cstdio>
 #include <map>
 #include <memory>
+#include <opencv2/core/utility.hpp>
 #include <optional>
 #include <random>
 #include <string>
@@ -35,6 +37,7 @@
 #include "odil/perception/matcher.h"
 #include "odil/perception/segmenter.h"
 #include "odil/perception/wrist_pose_estimator.h"
+#include "odil/perception/xfeat_pipeline.h"
 #include "odil/robot/description.h"
 #include "odil/sim/world.h"
 #include "pose_metrics.h"
@@ -56,6 +59,7 @@ struct BenchMatchersArgs {
   std::uint64_t seed = 0;
   std::string out;
   bool force = false;
+  std::string weights_dir;  // Empty: the learned rows are left out (the weights are the user's).
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -203,25 +207,42 @@ class SharingExtractor final : public perception::FeatureExtractor {
 
 struct MethodSpec {
   std::string detector;  // FeatureOptions::type.
+  std::string matcher;   // MatcherOptions::type.
   std::string label;     // Table row.
   bool ransac_and_weights = false;
 };
 
-std::vector<MethodSpec> Methods() {
+// The classical rows, then (with weights) the learned ones. The rows of one detector share its
+// features (SharingExtractor); the first of them pays the extraction the others reuse.
+std::vector<MethodSpec> Methods(bool learned) {
+  struct Pipeline {
+    const char* detector;
+    const char* matcher;
+    const char* label;
+  };
+  std::vector<Pipeline> pipelines = {{"sift", "mnn_ratio", "SIFT+MNN/ratio"},
+                                     {"orb", "mnn_ratio", "ORB+MNN/ratio"},
+                                     {"akaze", "mnn_ratio", "AKAZE+MNN/ratio"}};
+  if (learned) {
+    pipelines.push_back({"xfeat", "xfeat_mnn", "XFeat+MNN"});
+    pipelines.push_back({"xfeat", "lighterglue", "XFeat+LighterGlue"});
+  }
   std::vector<MethodSpec> m;
-  for (const auto& [type, label] : {std::pair<const char*, const char*>{"sift", "SIFT+MNN/ratio"},
-                                    {"orb", "ORB+MNN/ratio"},
-                                    {"akaze", "AKAZE+MNN/ratio"}}) {
-    // The paper's protocol first: it pays the feature extraction the other row reuses.
-    m.push_back({type, label, false});
-    m.push_back({type, label, true});
+  for (const Pipeline& p : pipelines) {
+    m.push_back({p.detector, p.matcher, p.label, false});  // The paper's protocol.
+    m.push_back({p.detector, p.matcher, p.label, true});
   }
   return m;
 }
 
-perception::WristPoseEstimatorOptions EstimatorOptions(const MethodSpec& m) {
+perception::WristPoseEstimatorOptions EstimatorOptions(const MethodSpec& m,
+                                                       const std::string& weights_dir) {
   perception::WristPoseEstimatorOptions o;
   o.features.type = m.detector;
+  o.matcher.type = m.matcher;
+  // Read only by the learned types; the classical ones ignore it.
+  o.features.weights_dir = weights_dir;
+  o.matcher.weights_dir = weights_dir;
   // Table I: "without RANSAC or weights"; odil's stage two uses both (docs/stage2.md).
   o.use_ransac = m.ransac_and_weights;
   o.use_weights = m.ransac_and_weights;
@@ -373,6 +394,18 @@ std::vector<Eigen::Vector2d> FreeSpots(int count, std::vector<Eigen::Vector2d> t
 
 // ---------------------------------------------------------------------------------------------
 
+// Sets OpenCV's thread count for its lifetime and restores the previous one.
+class OpenCvThreads {
+ public:
+  explicit OpenCvThreads(int n) : previous_(cv::getNumThreads()) { cv::setNumThreads(n); }
+  ~OpenCvThreads() { cv::setNumThreads(previous_); }
+  OpenCvThreads(const OpenCvThreads&) = delete;
+  OpenCvThreads& operator=(const OpenCvThreads&) = delete;
+
+ private:
+  int previous_;
+};
+
 double SecondsSince(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
@@ -397,10 +430,26 @@ void Run(const BenchMatchersArgs& args) {
     argv.insert(argv.end(), {"--out", args.out});
     if (args.force) argv.push_back("--force");
   }
+  if (!args.weights_dir.empty()) argv.insert(argv.end(), {"--weights-dir", args.weights_dir});
   const std::string command = ShellJoin(argv);
-  const std::string load_before = LoadAverage();
   const std::vector<Viewpoint> viewpoints = MakeViewpoints(levels);
-  const std::vector<MethodSpec> methods = Methods();
+  const bool learned = !args.weights_dir.empty();
+  const std::vector<MethodSpec> methods = Methods(learned);
+  // Load the learned models once before any rendering: a missing or wrong file is a one-line
+  // error naming --weights-dir and the file, not a failure minutes into the run.
+  for (const MethodSpec& m : methods) {
+    if (m.detector != "xfeat") continue;
+    try {
+      const perception::WristPoseEstimatorOptions o = EstimatorOptions(m, args.weights_dir);
+      o.Validate();
+      perception::ValidateFeatureMatcherPair(o.features, o.matcher);
+      (void)perception::MakeFeatureExtractor(o.features);
+      (void)perception::MakeMatcher(o.matcher);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(std::string("--weights-dir: ") + e.what());
+    }
+  }
+  const std::string load_before = LoadAverage();
   std::printf("%s\n%d objects, %zu viewpoints, %d images per viewpoint, seed %llu\n\n",
               command.c_str(), num_objects, viewpoints.size(), num_images,
               static_cast<unsigned long long>(args.seed));
@@ -496,13 +545,18 @@ void Run(const BenchMatchersArgs& args) {
     }
     const double bottleneck_pixels = cv::countNonZero(bottleneck.task_mask);
 
+    // Stage two's timings are thread CPU times; OpenCV's worker threads (SIFT's pyramid, the
+    // XFeat backbone's convolutions in OpenCV DNN) would escape them. One OpenCV thread makes
+    // the CPU columns the whole cost on one core (and the 2-core machine is shared anyway).
+    // Restored before the segmentation below, which is measured as before.
+    std::optional<OpenCvThreads> one_thread(std::in_place, 1);
     std::map<std::string, std::shared_ptr<SharedFeatures>> shared;
     std::vector<std::unique_ptr<perception::WristPoseEstimator>> estimators;
     for (const MethodSpec& m : methods) {
       auto& cache = shared[m.detector];
       if (!cache) cache = std::make_shared<SharedFeatures>();
       ++cache->generation;
-      const perception::WristPoseEstimatorOptions options = EstimatorOptions(m);
+      const perception::WristPoseEstimatorOptions options = EstimatorOptions(m, args.weights_dir);
       estimators.push_back(std::make_unique<perception::WristPoseEstimator>(
           bottleneck.frame, bottleneck.task_mask, options,
           std::make_unique<SharingExtractor>(perception::MakeFeatureExtractor(options.features),
@@ -532,7 +586,8 @@ void Run(const BenchMatchersArgs& args) {
           ++visible_count_by_view[v];
         }
         for (auto& [name, cache] : shared) ++cache->generation;
-        perception::WristEstimateTiming first_of_detector;
+        // The timing of the row that extracted each detector's features for this image.
+        std::map<std::string, perception::WristEstimateTiming> first_of_detector;
         for (std::size_t m = 0; m < methods.size(); ++m) {
           const perception::WristEstimate e = estimators[m]->Estimate(live.frame);
           Sample s;
@@ -543,14 +598,16 @@ void Run(const BenchMatchersArgs& args) {
           s.matches = e.num_unidirectional;
           s.inliers = e.ok() ? e.num_inliers : 0;
           s.timing = e.timing;
-          if (!methods[m].ransac_and_weights) {
-            first_of_detector = e.timing;
+          const auto first = first_of_detector.find(methods[m].detector);
+          if (first == first_of_detector.end()) {
+            first_of_detector.emplace(methods[m].detector, e.timing);
           } else {
-            // This row reused the features of the row before it: count that extraction's time.
-            s.timing.total_ms += first_of_detector.features_ms - e.timing.features_ms;
-            s.timing.total_cpu_ms += first_of_detector.features_cpu_ms - e.timing.features_cpu_ms;
-            s.timing.features_ms = first_of_detector.features_ms;
-            s.timing.features_cpu_ms = first_of_detector.features_cpu_ms;
+            // This row reused the features of the detector's first row: count that extraction.
+            const perception::WristEstimateTiming& f = first->second;
+            s.timing.total_ms += f.features_ms - e.timing.features_ms;
+            s.timing.total_cpu_ms += f.features_cpu_ms - e.timing.features_cpu_ms;
+            s.timing.features_ms = f.features_ms;
+            s.timing.features_cpu_ms = f.features_cpu_ms;
           }
           grid[m][obj][v].push_back(s);
         }
@@ -579,6 +636,7 @@ void Run(const BenchMatchersArgs& args) {
     }
     per_object.push_back(object_json);
 
+    one_thread.reset();
     // --- Segmentation: the global camera, the arm out of the way (home). ---
     world.ResetArm(robot::Arm::kRight, q_home_right);
     world.SetObjectPose("target", X_RO);
@@ -709,10 +767,21 @@ void Run(const BenchMatchersArgs& args) {
       "displacement, 0 at the bottleneck) in every mean and std, and in 'fail'. FPS: 1000 / mean "
       "wall ms per estimate on this machine (see the timing table).");
   timing.AddNote(
-      "Thread CPU time on one core (OpenCV's default threads), features on the whole 848x480 "
-      "frame at downscale 0.5, at most 500 features, brute-force mutual-NN + ratio 0.8 "
-      "(docs/stage2.md). Features are extracted once per image and shared by a detector's two "
-      "rows; both rows count that extraction's time.");
+      "Thread CPU time with one OpenCV thread (cv::setNumThreads(1)), features on the whole "
+      "848x480 frame, at most 500 features; SIFT/ORB/AKAZE at downscale 0.5 with brute-force "
+      "mutual-NN + ratio 0.8 (docs/stage2.md). Features are extracted once per image and "
+      "shared by the rows of a detector; every row counts that extraction's time.");
+  if (learned) {
+    timing.AddNote(
+        "XFeat: OpenCV DNN backbone at input scale 0.75 (the whole frame fits the 640x640 "
+        "input), top 500 keypoints by score; XFeat+MNN: mutual NN with cosine > 0.82; "
+        "LighterGlue (Eigen, 3 layers): assignment probability > 0.1, the probabilities are "
+        "the Kabsch weights (docs/learned-matcher.md).");
+  } else {
+    accuracy.AddNote(
+        "XFeat+MNN and XFeat+LighterGlue rows omitted: no --weights-dir given (the learned "
+        "models' weights are the user's files, never shipped; docs/learned-matcher.md).");
+  }
   std::string unreachable_text;
   for (const std::string& u : unreachable) {
     unreachable_text += (unreachable_text.empty() ? "" : "; ") + u;
@@ -834,8 +903,9 @@ void RegisterBenchMatchers(CLI::App& bench) {
   auto args = std::make_shared<BenchMatchersArgs>();
   CLI::App* cmd = bench.add_subcommand(
       "matchers",
-      "Paper Table I on rendered data: stage-two relative pose (SIFT/ORB/AKAZE, with and "
-      "without RANSAC+weights) and live segmentation IoU");
+      "Paper Table I on rendered data: stage-two relative pose (SIFT/ORB/AKAZE, and XFeat + "
+      "MNN / LighterGlue with --weights-dir; with and without RANSAC+weights) and live "
+      "segmentation IoU");
   cmd->add_flag("--quick", args->quick,
                 "2 objects, bottleneck + 10 offsets, 3 images, 1 segmentation trial (~1 min)");
   cmd->add_option("--objects", args->objects,
@@ -851,6 +921,10 @@ void RegisterBenchMatchers(CLI::App& bench) {
       ->capture_default_str();
   cmd->add_option("--out", args->out, "Write results.md and results.json into this folder");
   cmd->add_flag("--force", args->force, "Replace a non-empty --out folder");
+  cmd->add_option("--weights-dir", args->weights_dir,
+                  std::string("Add the XFeat+MNN and XFeat+LighterGlue rows, with ") +
+                      perception::kXFeatBackboneFile + " and " + perception::kLighterGlueFile +
+                      " from this folder (without it, those rows are omitted)");
   cmd->callback([args] { Run(*args); });
 }
 

@@ -2,10 +2,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <numeric>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 #include <stdexcept>
+
+#include "odil/perception/xfeat.h"
+#include "odil/perception/xfeat_pipeline.h"
 
 namespace odil::perception {
 namespace {
@@ -60,9 +64,30 @@ int FeatureSet::norm_type() const {
 }
 
 void FeatureOptions::Validate() const {
-  if (type != "sift" && type != "orb" && type != "akaze") {
+  if (type != "sift" && type != "orb" && type != "akaze" && type != "xfeat") {
     throw std::invalid_argument(
-        "FeatureOptions.type: expected \"sift\", \"orb\" or \"akaze\", got \"" + type + "\"");
+        "FeatureOptions.type: expected \"sift\", \"orb\", \"akaze\" or \"xfeat\", got \"" + type +
+        "\"");
+  }
+  if (type == "xfeat") {
+    // Checked here, not only by the loader, so that a stage's options fail at load time with
+    // the field to fix rather than when the estimator is built.
+    if (weights_dir.empty()) {
+      throw std::invalid_argument(
+          "FeatureOptions.weights_dir: type \"xfeat\" needs the directory holding " +
+          std::string(kXFeatBackboneFile) + " (the user's weights; none are shipped)");
+    }
+    const std::filesystem::path file = std::filesystem::path(weights_dir) / kXFeatBackboneFile;
+    if (!std::filesystem::is_regular_file(file)) {
+      throw std::invalid_argument("FeatureOptions.weights_dir: " + file.string() +
+                                  " not found (type \"xfeat\")");
+    }
+  }
+  if (!(xfeat_input_scale > 0.0 && xfeat_input_scale <= 4.0)) {
+    Throw("xfeat_input_scale", "in (0, 4]", xfeat_input_scale);
+  }
+  if (!(xfeat_detection_threshold >= 0.0 && xfeat_detection_threshold < 1.0)) {
+    Throw("xfeat_detection_threshold", "in [0, 1)", xfeat_detection_threshold);
   }
   if (max_features < 1) Throw("max_features", ">= 1", max_features);
   if (!(downscale > 0.0 && downscale <= 1.0)) Throw("downscale", "in (0, 1]", downscale);
@@ -243,6 +268,7 @@ std::unique_ptr<FeatureExtractor> MakeFeatureExtractor(const FeatureOptions& opt
   options.Validate();
   if (options.type == "sift") return std::make_unique<SiftExtractor>(options);
   if (options.type == "orb") return std::make_unique<OrbExtractor>(options);
+  if (options.type == "xfeat") return LoadXFeat(options.weights_dir, XFeatOptionsFrom(options));
   return std::make_unique<AkazeExtractor>(options);  // Validate() admits only "akaze" here.
 }
 

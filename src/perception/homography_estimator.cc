@@ -127,6 +127,9 @@ const char* ToString(DecompositionSelection selection) {
 void HomographyEstimatorOptions::Validate() const {
   features.Validate();
   matcher.Validate();
+  // A learned matcher reads only its own extractor's descriptors: refuse a wrong pair here,
+  // before the first estimate, naming both fields.
+  ValidateFeatureMatcherPair(features, matcher);
   if (min_matches < 4) Throw("min_matches", ">= 4 (a homography needs 4 points)", min_matches);
   if (min_inliers < 4 || min_inliers > min_matches) {
     Throw("min_inliers", "in [4, min_matches]", min_inliers);

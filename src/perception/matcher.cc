@@ -2,10 +2,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <limits>
 #include <opencv2/flann.hpp>
 #include <sstream>
 #include <stdexcept>
+
+#include "odil/perception/lighterglue.h"
+#include "odil/perception/xfeat_pipeline.h"
 
 namespace odil::perception {
 namespace {
@@ -148,9 +152,30 @@ std::vector<Match> Flann(const FeatureSet& a, const FeatureSet& b, const Matcher
 }  // namespace
 
 void MatcherOptions::Validate() const {
-  if (type != "mnn_ratio") {
-    throw std::invalid_argument("MatcherOptions.type: expected \"mnn_ratio\", got \"" + type +
-                                "\"");
+  if (type != "mnn_ratio" && type != "xfeat_mnn" && type != "lighterglue") {
+    throw std::invalid_argument(
+        "MatcherOptions.type: expected \"mnn_ratio\", \"xfeat_mnn\" or \"lighterglue\", got \"" +
+        type + "\"");
+  }
+  if (type == "lighterglue") {
+    // Checked here, not only by the loader, so that a stage's options fail at load time with
+    // the field to fix.
+    if (weights_dir.empty()) {
+      throw std::invalid_argument(
+          "MatcherOptions.weights_dir: type \"lighterglue\" needs the directory holding " +
+          std::string(kLighterGlueFile) + " (the user's weights; none are shipped)");
+    }
+    const std::filesystem::path file = std::filesystem::path(weights_dir) / kLighterGlueFile;
+    if (!std::filesystem::is_regular_file(file)) {
+      throw std::invalid_argument("MatcherOptions.weights_dir: " + file.string() +
+                                  " not found (type \"lighterglue\")");
+    }
+  }
+  if (!(lighterglue_min_score >= 0.0 && lighterglue_min_score < 1.0)) {
+    Throw("lighterglue_min_score", "in [0, 1)", lighterglue_min_score);
+  }
+  if (!(xfeat_mnn_min_cossim >= -1.0 && xfeat_mnn_min_cossim < 1.0)) {
+    Throw("xfeat_mnn_min_cossim", "in [-1, 1)", xfeat_mnn_min_cossim);
   }
   if (!(ratio > 0.0 && ratio <= 1.0)) Throw("ratio", "in (0, 1]", ratio);
   if (brute_force_max_pairs < 0) Throw("brute_force_max_pairs", ">= 0", brute_force_max_pairs);
@@ -163,6 +188,11 @@ void MatcherOptions::Validate() const {
 
 MutualRatioMatcher::MutualRatioMatcher(const MatcherOptions& options) : options_(options) {
   options_.Validate();
+  // Options naming a learned matcher must not silently give this one (MakeMatcher dispatches).
+  if (options_.type != "mnn_ratio") {
+    throw std::invalid_argument("MatcherOptions.type: MutualRatioMatcher is \"mnn_ratio\", got \"" +
+                                options_.type + "\" (use MakeMatcher)");
+  }
 }
 
 std::vector<Match> MutualRatioMatcher::Match(const FeatureSet& a, const FeatureSet& b) const {
@@ -182,8 +212,19 @@ std::vector<Match> MutualRatioMatcher::MatchWith(const FeatureSet& a, const Feat
   return Flann(a, b, options_);
 }
 
+void ValidateFeatureMatcherPair(const FeatureOptions& features, const MatcherOptions& matcher) {
+  if (matcher.type == "mnn_ratio" || features.type == "xfeat") return;
+  throw std::invalid_argument("MatcherOptions.type: \"" + matcher.type +
+                              "\" matches XFeat descriptors only, but FeatureOptions.type is \"" +
+                              features.type + "\" (use \"mnn_ratio\" with it, or type \"xfeat\")");
+}
+
 std::unique_ptr<Matcher> MakeMatcher(const MatcherOptions& options) {
   options.Validate();
+  if (options.type == "lighterglue" || options.type == "xfeat_mnn") {
+    return MakeLearnedMatcher(options.type, options.weights_dir, LighterGlueOptionsFrom(options),
+                              XFeatMnnOptionsFrom(options));
+  }
   return std::make_unique<MutualRatioMatcher>(options);
 }
 

@@ -80,6 +80,9 @@ const char* ToString(WristEstimateStatus status) {
 void WristPoseEstimatorOptions::Validate() const {
   features.Validate();
   matcher.Validate();
+  // A learned matcher reads only its own extractor's descriptors: refuse a wrong pair here,
+  // before the first estimate, naming both fields.
+  ValidateFeatureMatcherPair(features, matcher);
   ransac.Validate();
   if (min_matches < 3) Throw("min_matches", ">= 3 (a rigid fit needs 3 points)", min_matches);
   if (!(std::isfinite(min_depth_m) && min_depth_m > 0.0)) {

@@ -2,10 +2,31 @@
 # the command line, writes results.md / results.json with parseable numbers, and rejects bad input.
 source "$(dirname "$0")/lib.bash"
 
+# The learned rows (XFeat + MNN / LighterGlue) run when the user's weights are next to the
+# repository, as the unit tests look for them; otherwise the table must say why they are missing.
+MODELS="$(cd "$(dirname "$0")/../.." && pwd)/../shared/models"
+LEARNED=()
+ROWS=6
+if [ -f "$MODELS/xfeat_backbone_640x640.onnx" ] && [ -f "$MODELS/lighterglue_L3.onnx" ]; then
+  LEARNED=(--weights-dir "$MODELS")
+  ROWS=10
+else
+  echo "bench_matchers: $MODELS has no XFeat / LighterGlue weights; learned rows not checked"
+fi
+
 OUT="$WORK/bench"
-"$ODIL" bench matchers --quick --out "$OUT" > "$WORK/log.txt" 2> "$WORK/progress.txt"
+"$ODIL" bench matchers --quick "${LEARNED[@]}" --out "$OUT" > "$WORK/log.txt" \
+  2> "$WORK/progress.txt"
 grep -q "odil bench matchers --quick" "$WORK/log.txt" || fail "the command line is not printed"
-for row in "SIFT+MNN/ratio" "ORB+MNN/ratio" "AKAZE+MNN/ratio"; do
+ROW_NAMES=("SIFT+MNN/ratio" "ORB+MNN/ratio" "AKAZE+MNN/ratio")
+if [ "$ROWS" = 10 ]; then
+  ROW_NAMES+=("XFeat+MNN" "XFeat+LighterGlue")
+  grep -q -- "--weights-dir" "$WORK/log.txt" || fail "--weights-dir missing from the command"
+else
+  grep -q "rows omitted: no --weights-dir" "$WORK/log.txt" ||
+    fail "the table does not say why the learned rows are missing"
+fi
+for row in "${ROW_NAMES[@]}"; do
   [ "$(grep -c "| $row " "$WORK/log.txt")" -ge 4 ] ||
     fail "expected $row with and without RANSAC in the accuracy and timing tables"
 done
@@ -15,11 +36,12 @@ done
 grep -q "\[bench matchers\] object 2/2" "$WORK/progress.txt" || fail "no progress lines on stderr"
 [ -s "$OUT/results.md" ] || fail "results.md missing"
 [ -s "$OUT/results.json" ] || fail "results.json missing"
-python3 - "$OUT/results.json" <<'PY'
+python3 - "$OUT/results.json" "$ROWS" <<'PY'
 import json, math, sys
 j = json.load(open(sys.argv[1]))
+rows = int(sys.argv[2])
 acc, timing, seg = j['tables']
-assert len(acc['rows']) == 6, 'six method rows expected'
+assert len(acc['rows']) == rows, f'{rows} method rows expected'
 for row in acc['rows']:
     # Every metric is a number (the quick run has CRE and SSE viewpoints), errors are >= 0, a
     # coefficient of variation is >= 0 and a failure rate a percentage.
@@ -30,11 +52,25 @@ for row in acc['rows']:
     assert row['estimates'] > 0, row
     # Failures are not dropped: a viewpoint's estimates are all counted.
 assert len({r['estimates'] for r in acc['rows']}) == 1, 'every row must count the same estimates'
-assert len(timing['rows']) == 6
+assert len(timing['rows']) == rows
 for row in timing['rows']:
     for key in ('features', 'matching', 'lifting', 'RANSAC/Kabsch', 'total cpu', 'total wall'):
         assert isinstance(row[key], (int, float)) and row[key] >= 0, (key, row)
     assert row['total cpu'] >= row['features'], row
+# The rows of one detector share one extraction per image and each counts all of it, so their
+# feature times are identical (SIFT: 2 rows; XFeat: 4 rows, MNN and LighterGlue).
+by_detector = {}
+for row in timing['rows']:
+    by_detector.setdefault(row['method'].split('+')[0], set()).add(row['features'])
+for detector, values in by_detector.items():
+    assert len(values) == 1, (detector, values)
+if rows == 10:
+    t = {(r['method'], r['RANSAC+weights']): r for r in timing['rows']}
+    for ransac in ('yes', 'no (paper)'):
+        glue, mnn = t[('XFeat+LighterGlue', ransac)], t[('XFeat+MNN', ransac)]
+        # A transformer over hundreds of keypoints costs far more than a dot-product MNN.
+        assert glue['matching'] > 5 * mnn['matching'], (glue, mnn)
+        assert glue['features'] > 0, glue
 assert len(seg['rows']) == 3
 for row in seg['rows']:
     assert row['trials'] >= 1 and 0 <= row['IoU mean'] <= 1 and 0 <= row['ok'] <= 100, row
@@ -48,6 +84,9 @@ PY
 expect_fail "--images" "$ODIL" bench matchers --quick --images 1
 expect_fail "--objects" "$ODIL" bench matchers --quick --objects 0
 expect_fail "--objects" "$ODIL" bench matchers --quick --objects many
+# A weights folder without the models: refused before anything is rendered, naming the file.
+expect_fail "--weights-dir: FeatureOptions.weights_dir: $WORK/no_models/xfeat_backbone_640x640.onnx" \
+  "$ODIL" bench matchers --quick --weights-dir "$WORK/no_models"
 echo "precious" > "$OUT/notes.txt"
 expect_fail "not empty" "$ODIL" bench matchers --quick --out "$OUT"
 grep -q precious "$OUT/notes.txt" || fail "user file was touched"

@@ -40,12 +40,20 @@ struct FeatureSet {
 };
 
 struct FeatureOptions {
-  // Detector/descriptor: "sift", "orb" or "akaze" (MakeFeatureExtractor).
+  // Detector/descriptor (MakeFeatureExtractor): "sift", "orb", "akaze", or the learned "xfeat"
+  // (XFeatExtractor, docs/learned-matcher.md; needs weights_dir). XFeat's descriptors pair with
+  // the matchers "xfeat_mnn", "lighterglue" and "mnn_ratio"; SIFT/ORB/AKAZE's only with
+  // "mnn_ratio" (ValidateFeatureMatcherPair in matcher.h).
   std::string type = "sift";
-  // Keep at most this many keypoints, the strongest by detector response. Matching cost grows
-  // with the product of the two sets' sizes (~3 ms for 500 x 500 SIFT on one core, ~11 ms for
-  // 1000 x 1000), and a few hundred good matches already pin a rigid pose down far below the
-  // depth noise, so 500 is the default.
+  // The user's directory holding the learned models' ONNX files (for "xfeat":
+  // xfeat_backbone_640x640.onnx). Required for "xfeat", ignored otherwise. Weights are never
+  // part of the repository nor downloaded (the CLI's --weights-dir).
+  std::string weights_dir;
+  // Keep at most this many keypoints, the strongest by detector response (XFeat: its top-k by
+  // score). Matching cost grows with the product of the two sets' sizes (~3 ms for 500 x 500
+  // SIFT on one core, ~11 ms for 1000 x 1000; LighterGlue ~0.1 s at 512 x 512 and ~0.4 s at
+  // 1024 x 1024), and a few hundred good matches already pin a rigid pose down far below the
+  // depth noise, so 500 is the default, for every type (a like-for-like budget in comparisons).
   int max_features = 500;
   // Detect on the image resized by this factor in (0, 1]; keypoints are mapped back to full
   // resolution. OpenCV's SIFT doubles its input first, so at 0.5 its finest scale is still the
@@ -59,8 +67,9 @@ struct FeatureOptions {
   // and/or the mask's bounding box) when cropping: keypoints near the region's edge then see the
   // pixels their descriptor needs, and detectors that ignore a border band (ORB: 31 px, at the
   // detection scale) do not lose the region's edge. The crop margin is the larger of this and
-  // the detector's own border divided by `downscale`. 16 px covers SIFT's window for features up
-  // to ~4 px scale.
+  // the detector's own border divided by `downscale` (XFeat: its backbone's ~24 px receptive
+  // reach at the network's scale, divided by xfeat_input_scale). 16 px covers SIFT's window for
+  // features up to ~4 px scale.
   int context_margin_px = 16;
 
   // SIFT (Lowe 2004; OpenCV's defaults, which are Lowe's values except the contrast threshold):
@@ -79,7 +88,14 @@ struct FeatureOptions {
   int akaze_octaves = 4;
   int akaze_octave_layers = 4;
 
-  /// Throws std::invalid_argument naming the bad field (e.g. "FeatureOptions.downscale: ...").
+  // XFeat (Potje et al. 2024; XFeatOptions, whose defaults these are). `downscale` does not apply:
+  // a learned detector is not scale invariant, so both images go through the network at this
+  // one fixed scale; 0.75 fits a whole 848x480 frame into the 640x640 input.
+  double xfeat_input_scale = 0.75;
+  double xfeat_detection_threshold = 0.05;  // Heatmap probability of a keypoint (authors' 0.05).
+
+  /// Throws std::invalid_argument naming the bad field (e.g. "FeatureOptions.downscale: ..."),
+  /// including FeatureOptions.weights_dir when "xfeat" has no directory or the file is missing.
   void Validate() const;
 };
 
@@ -171,8 +187,9 @@ class AkazeExtractor final : public OpenCvFeatureExtractor {
   cv::Ptr<cv::AKAZE> akaze_;
 };
 
-/// The extractor options.type names. Throws std::invalid_argument for an unknown type (listing
-/// the known ones) or invalid options.
+/// The extractor options.type names ("xfeat": LoadXFeat(options.weights_dir,
+/// XFeatOptionsFrom(options)), xfeat_pipeline.h). Throws std::invalid_argument for an unknown
+/// type (listing the known ones), invalid options, or a missing / wrong weights file (naming it).
 std::unique_ptr<FeatureExtractor> MakeFeatureExtractor(const FeatureOptions& options = {});
 
 /// The bounding box of the nonzero pixels of a CV_8UC1 mask grown by margin_px on every side and

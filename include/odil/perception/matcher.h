@@ -1,8 +1,9 @@
 #pragma once
 // Descriptor matching between two FeatureSets: the putative 2-D correspondences that stage two
 // lifts to 3-D (paper Section III-D). The paper uses LightGlue, whose per-match confidences
-// become the Kabsch weights; a learned matcher will implement the same Matcher interface later
-// (issue 8). The default here is the classical mutual-nearest-neighbour + Lowe ratio test.
+// become the Kabsch weights; the learned LighterGlueMatcher and XFeatMnnMatcher (lighterglue.h,
+// issue 8) implement the same interface and MakeMatcher builds them by name. The default here
+// is the classical mutual-nearest-neighbour + Lowe ratio test.
 
 #include <cstdint>
 #include <memory>
@@ -31,8 +32,20 @@ class Matcher {
 };
 
 struct MatcherOptions {
-  // Matcher: "mnn_ratio" (MutualRatioMatcher) is the only classical one.
+  // Matcher (MakeMatcher): "mnn_ratio" (MutualRatioMatcher, the classical one, any descriptor),
+  // or for XFeat features only: "xfeat_mnn" (XFeatMnnMatcher, XFeat's own cosine mutual NN) and
+  // "lighterglue" (LighterGlueMatcher; needs weights_dir). See ValidateFeatureMatcherPair.
   std::string type = "mnn_ratio";
+  // The user's directory holding lighterglue_L3.onnx. Required for "lighterglue", ignored
+  // otherwise (never shipped nor downloaded; the CLI's --weights-dir).
+  std::string weights_dir;
+  // "lighterglue": drop matches whose assignment probability is at most this (LightGlue's
+  // filter_threshold 0.1; LighterGlueOptions::min_score). The scores that remain, in (0.1, 1],
+  // are stage two's Kabsch weights.
+  double lighterglue_min_score = 0.1;
+  // "xfeat_mnn": keep a mutual nearest neighbour only above this cosine similarity (the
+  // authors' 0.82; XFeatMnnOptions::min_cossim).
+  double xfeat_mnn_min_cossim = 0.82;
   // Lowe's ratio test: keep a's nearest neighbour in b only if d1 / d2 < ratio (d1, d2: distances
   // to the nearest and second-nearest descriptor of b). Lowe (2004) found 0.8 rejects 90% of the
   // wrong matches and 5% of the right ones for SIFT; the mutual check below removes many of the
@@ -54,9 +67,20 @@ struct MatcherOptions {
   int lsh_key_size = 12;
   int lsh_multi_probe_level = 1;
 
-  /// Throws std::invalid_argument naming the bad field (e.g. "MatcherOptions.ratio: ...").
+  /// Throws std::invalid_argument naming the bad field (e.g. "MatcherOptions.ratio: ..."),
+  /// including MatcherOptions.weights_dir when "lighterglue" has no directory or the file is
+  /// missing.
   void Validate() const;
 };
+
+/// Whether `matcher` can match the descriptors `features` makes: "lighterglue" and "xfeat_mnn"
+/// need type "xfeat" (LighterGlue was trained on XFeat's 64-D descriptors; XFeat's MNN
+/// thresholds a cosine that only unit descriptors give), while "mnn_ratio" (L2 / Hamming + the
+/// ratio test) works with every extractor, XFeat included. Throws std::invalid_argument naming
+/// both fields for a pair that does not fit. Each options struct's own Validate() is separate;
+/// a stage's options should call this too (a mismatched pair otherwise fails at the first
+/// Match, with the matcher's message).
+void ValidateFeatureMatcherPair(const FeatureOptions& features, const MatcherOptions& matcher);
 
 /// Mutual nearest neighbours + Lowe ratio test, L2 for float descriptors, Hamming for binary.
 ///
@@ -82,8 +106,10 @@ class MutualRatioMatcher final : public Matcher {
   MatcherOptions options_;
 };
 
-/// The matcher options.type names. Throws std::invalid_argument for an unknown type or invalid
-/// options.
+/// The matcher options.type names ("lighterglue" / "xfeat_mnn": MakeLearnedMatcher with
+/// LighterGlueOptionsFrom / XFeatMnnOptionsFrom(options), xfeat_pipeline.h). Throws
+/// std::invalid_argument for an unknown type, invalid options, or a missing / wrong weights file
+/// (naming it).
 std::unique_ptr<Matcher> MakeMatcher(const MatcherOptions& options = {});
 
 }  // namespace odil::perception

@@ -4,6 +4,7 @@
 // otherwise); no Node.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -163,6 +164,176 @@ TEST_P(XFeatStages, HomographyEstimatorRecoversRotation) {
 INSTANTIATE_TEST_SUITE_P(Matchers, XFeatStages,
                          ::testing::Values("lighterglue", "xfeat_mnn", "sift"),
                          [](const auto& param_info) { return std::string(param_info.param); });
+
+// The same stages built from their options alone (FeatureOptions.type = "xfeat", MatcherOptions
+// .type = the parameter, weights_dir), as the servo and the CLI build them: MakeFeatureExtractor
+// / MakeMatcher dispatch to the learned factories. "mnn_ratio" (the classical matcher on XFeat
+// descriptors) is a valid pairing too. The budget is FeatureOptions' 500 keypoints.
+class XFeatStagesFromOptions : public ::testing::TestWithParam<const char*> {
+ protected:
+  void SetUp() override {
+    if (!HaveWeights()) GTEST_SKIP() << ModelsDir() << " has no XFeat / LighterGlue weights";
+  }
+  template <typename Options>
+  Options LearnedOptions() const {
+    Options o;
+    o.features.type = "xfeat";
+    o.features.weights_dir = ModelsDir();
+    o.matcher.type = GetParam();
+    o.matcher.weights_dir = ModelsDir();
+    ValidateFeatureMatcherPair(o.features, o.matcher);
+    return o;
+  }
+};
+
+TEST_P(XFeatStagesFromOptions, WristPoseEstimatorRecoversDelta) {
+  const Scene scene;
+  const Pose delta = LiveDelta();
+  const View live = Render(scene.K, scene.texture, delta);
+  const auto options = LearnedOptions<WristPoseEstimatorOptions>();
+  WristPoseEstimator estimator(scene.bottleneck.frame, scene.bottleneck.mask, options);
+  const WristEstimate e = estimator.Estimate(live.frame);
+  ASSERT_TRUE(e.ok()) << ToString(e.status) << ": " << e.message;
+  EXPECT_LE(e.num_bottleneck_features, options.features.max_features);
+  EXPECT_LE(e.num_live_features, options.features.max_features);
+  const double dt = geometry::TranslationDistance(e.X_CwCwB, delta);
+  const double dr = geometry::RotationDistance(e.X_CwCwB, delta);
+  std::printf(
+      "stage 2 from options, xfeat + %s: %d features, %d raw matches, %d inliers, "
+      "error %.3f mm, %.3f deg\n",
+      GetParam(), e.num_live_features, e.num_raw_matches, e.num_inliers, dt * 1e3,
+      dr * 180.0 / M_PI);
+  // As XFeatStages (same scene, 1.33 px keypoint grid), with 500 instead of 1024 keypoints over
+  // the whole live frame, so fewer land on the object: measured 0.31-0.34 mm, 0.05-0.15°, 30-37
+  // inliers (LighterGlue 37, XFeat MNN 36, MNN-ratio 30). RANSAC itself needs 10.
+  EXPECT_LT(dt, 1.0e-3);
+  EXPECT_LT(dr, 0.5 * M_PI / 180.0);
+  EXPECT_GT(e.num_inliers, 15);
+}
+
+TEST_P(XFeatStagesFromOptions, HomographyEstimatorRecoversRotation) {
+  const Scene scene;
+  const Pose delta = LiveDelta();
+  const View live = Render(scene.K, scene.texture, delta);
+  HomographyEstimator estimator(scene.bottleneck.frame, scene.bottleneck.mask,
+                                LearnedOptions<HomographyEstimatorOptions>());
+  const HomographyEstimate e = estimator.Estimate(live.frame);
+  ASSERT_TRUE(e.ok()) << ToString(e.status) << ": " << e.message;
+  const Eigen::Vector3d theta_u_true = geometry::LogSO3(delta.rotation_matrix());
+  const double dr = (e.theta_u - theta_u_true).norm();
+  std::printf("stage 3 from options, xfeat + %s: %d inliers, |θu error| %.3f deg\n", GetParam(),
+              e.num_inliers, dr * 180.0 / M_PI);
+  // As XFeatStages: a bound that catches a broken pipeline, not one that blesses the accuracy.
+  // Measured 0.70-0.77°, 112-129 inliers.
+  EXPECT_LT(dr, 2.0 * M_PI / 180.0);
+  EXPECT_GT(e.num_inliers, 50);
+}
+
+INSTANTIATE_TEST_SUITE_P(Matchers, XFeatStagesFromOptions,
+                         ::testing::Values("lighterglue", "xfeat_mnn", "mnn_ratio"),
+                         [](const auto& param_info) { return std::string(param_info.param); });
+
+// LighterGlue's assignment probabilities as stage two's Kabsch weights: every weight is a
+// probability above the 0.1 filter, and a confident match lies closer to the true motion than an
+// unconfident one on average (the weights carry information: measured mean 3-D error 5.9 mm for
+// the more confident half against 45 mm for the other, 73 lifted matches). Stage two succeeds
+// within the bound with and without them; measured 0.34 mm weighted against 0.32 mm equal: once
+// RANSAC has removed the outliers, the weights change little on this scene.
+TEST(XFeatKabschWeights, LighterGlueScoresAreUsableWeights) {
+  if (!HaveWeights()) GTEST_SKIP() << ModelsDir() << " has no XFeat / LighterGlue weights";
+  const Scene scene;
+  const Pose delta = LiveDelta();
+  const View live = Render(scene.K, scene.texture, delta);
+  FeatureOptions features;
+  features.type = "xfeat";
+  features.weights_dir = ModelsDir();
+  MatcherOptions matcher_options;
+  matcher_options.type = "lighterglue";
+  matcher_options.weights_dir = ModelsDir();
+  const auto extractor = MakeFeatureExtractor(features);
+  const auto matcher = MakeMatcher(matcher_options);
+  const FeatureSet fb = extractor->Extract(scene.bottleneck.frame.rgb, scene.bottleneck.mask);
+  const FeatureSet fl = extractor->Extract(live.frame.rgb, cv::Mat());
+  const std::vector<Match> matches = matcher->Match(fb, fl);
+  ASSERT_GT(matches.size(), 50u);
+  // Each match's 3-D error: the bottleneck keypoint lifted (exact depth) and moved by δ against
+  // the live keypoint lifted: what the Kabsch fit sees.
+  auto lift = [&](const camera::RgbdFrame& f, const cv::Point2f& px, Eigen::Vector3d* p) {
+    const int u = static_cast<int>(std::lround(px.x)), v = static_cast<int>(std::lround(px.y));
+    if (u < 0 || v < 0 || u >= f.rgb.cols || v >= f.rgb.rows) return false;
+    const double z = f.depth_m.at<float>(v, u);
+    if (!(z > 0.0)) return false;
+    const camera::Intrinsics& K = f.intrinsics;
+    *p = Eigen::Vector3d((px.x - K.cx) / K.fx * z, (px.y - K.cy) / K.fy * z, z);
+    return true;
+  };
+  std::vector<std::pair<float, double>> score_error;
+  for (const Match& m : matches) {
+    EXPECT_GT(m.score, matcher_options.lighterglue_min_score);
+    EXPECT_LE(m.score, 1.0f);
+    Eigen::Vector3d p_b, p_l;
+    if (!lift(scene.bottleneck.frame, fb.keypoints[static_cast<std::size_t>(m.index_a)].pt, &p_b) ||
+        !lift(live.frame, fl.keypoints[static_cast<std::size_t>(m.index_b)].pt, &p_l)) {
+      continue;
+    }
+    score_error.emplace_back(m.score, (delta * p_b - p_l).norm());
+  }
+  ASSERT_GT(score_error.size(), 50u);
+  std::sort(score_error.begin(), score_error.end(),
+            [](const auto& a, const auto& b) { return a.first > b.first; });
+  const std::size_t half = score_error.size() / 2;
+  double confident = 0.0, unconfident = 0.0;
+  for (std::size_t i = 0; i < score_error.size(); ++i) {
+    (i < half ? confident : unconfident) += score_error[i].second;
+  }
+  confident /= static_cast<double>(half);
+  unconfident /= static_cast<double>(score_error.size() - half);
+  std::printf(
+      "LighterGlue weights: %zu lifted matches, mean 3-D error %.2f mm (more confident "
+      "half) vs %.2f mm (less confident half)\n",
+      score_error.size(), confident * 1e3, unconfident * 1e3);
+  EXPECT_LT(confident, unconfident);
+
+  // Stage two with and without the weights (RANSAC on in both).
+  WristPoseEstimatorOptions weighted;
+  weighted.features = features;
+  weighted.matcher = matcher_options;
+  WristPoseEstimatorOptions equal = weighted;
+  equal.use_weights = false;
+  const WristEstimate ew =
+      WristPoseEstimator(scene.bottleneck.frame, scene.bottleneck.mask, weighted)
+          .Estimate(live.frame);
+  const WristEstimate ee =
+      WristPoseEstimator(scene.bottleneck.frame, scene.bottleneck.mask, equal).Estimate(live.frame);
+  ASSERT_TRUE(ew.ok()) << ew.message;
+  ASSERT_TRUE(ee.ok()) << ee.message;
+  const double dt_w = geometry::TranslationDistance(ew.X_CwCwB, delta);
+  const double dt_e = geometry::TranslationDistance(ee.X_CwCwB, delta);
+  std::printf("stage 2, LighterGlue weights: error %.3f mm weighted, %.3f mm equal weights\n",
+              dt_w * 1e3, dt_e * 1e3);
+  EXPECT_LT(dt_w, 1.0e-3);
+  EXPECT_LT(dt_e, 1.0e-3);
+}
+
+// A mismatched pair (SIFT descriptors into a learned matcher) is refused: by
+// ValidateFeatureMatcherPair at load time, and if a stage skipped that check, by the matcher at
+// the first estimate, which the stage reports as invalid input rather than a pose.
+TEST(XFeatMismatchedPair, SiftIntoLearnedMatcherIsRefused) {
+  if (!HaveWeights()) GTEST_SKIP() << ModelsDir() << " has no XFeat / LighterGlue weights";
+  const Scene scene;
+  const View live = Render(scene.K, scene.texture, LiveDelta());
+  for (const char* type : {"lighterglue", "xfeat_mnn"}) {
+    WristPoseEstimatorOptions o;  // SIFT features.
+    o.matcher.type = type;
+    o.matcher.weights_dir = ModelsDir();
+    EXPECT_THROW(ValidateFeatureMatcherPair(o.features, o.matcher), std::invalid_argument);
+    const WristEstimate e =
+        WristPoseEstimator(scene.bottleneck.frame, scene.bottleneck.mask, o).Estimate(live.frame);
+    EXPECT_EQ(e.status, WristEstimateStatus::kInvalidInput) << type;
+    EXPECT_NE(e.message.find("XFeat"), std::string::npos) << e.message;
+    EXPECT_TRUE(e.X_CwCwB.isApprox(Pose())) << "a refused estimate is the identity";
+  }
+}
 
 }  // namespace
 }  // namespace odil::perception
