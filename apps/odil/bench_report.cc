@@ -158,6 +158,32 @@ std::string ShellJoin(const std::vector<std::string>& args) {
   return out;
 }
 
+report::Table ToHtmlTable(const BenchTable& table) {
+  report::Table t;
+  for (const BenchColumn& c : table.columns()) t.header.push_back(Header(c));
+  for (const std::vector<BenchValue>& row : table.rows()) {
+    std::vector<std::string> cells;
+    for (std::size_t i = 0; i < row.size(); ++i) {
+      cells.push_back(FormatCell(row[i], table.columns()[i].precision));
+    }
+    t.rows.push_back(cells);
+  }
+  t.caption = table.title();
+  return t;
+}
+
+report::HtmlReport BenchHtmlReport(const std::string& title, const std::vector<BenchTable>& tables) {
+  report::HtmlReport html(title);
+  for (const BenchTable& t : tables) {
+    html.AddHeading(t.title());
+    if (!t.command().empty()) html.AddParagraph("Command: " + t.command());
+    html.AddTable(ToHtmlTable(t));
+    for (const std::string& note : t.notes()) html.AddParagraph(note);
+  }
+  html.AddLinks({{"results.md", "results.md"}, {"results.json", "results.json"}});
+  return html;
+}
+
 void WriteBenchResults(const std::vector<BenchTable>& tables, const config::OutputDir& out) {
   std::string markdown;
   json list = json::array();
@@ -169,6 +195,8 @@ void WriteBenchResults(const std::vector<BenchTable>& tables, const config::Outp
   WriteFile(out.Path("results.md"), markdown);
   WriteFile(out.Path("results.json"),
             json{{"format", "odil.bench"}, {"version", 1}, {"tables", list}}.dump(2) + "\n");
+  BenchHtmlReport(tables.empty() ? "odil bench" : "odil bench: " + tables.front().title(), tables)
+      .Write(out.Path("report.html"));
 }
 
 double Percentile(std::vector<double> values, double p) {

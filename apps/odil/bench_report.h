@@ -27,6 +27,7 @@
 #include <vector>
 
 #include "odil/config/output_dir.h"
+#include "odil/report/html_report.h"
 
 namespace odil::app {
 
@@ -78,8 +79,14 @@ class BenchTable {
 /// Joins arguments into one POSIX-shell command line, quoting those that need it.
 std::string ShellJoin(const std::vector<std::string>& args);
 
-/// Writes results.md (every table's Markdown) and results.json into out's staging folder;
-/// the caller commits. Throws std::runtime_error naming the file if it cannot be written.
+/// The table for an HTML report, cells formatted as in ToMarkdown().
+report::Table ToHtmlTable(const BenchTable& table);
+
+/// A self-contained HTML page of the tables (each with its command and notes).
+report::HtmlReport BenchHtmlReport(const std::string& title, const std::vector<BenchTable>& tables);
+
+/// Writes results.md (every table's Markdown), results.json and report.html (the tables as a
+/// self-contained page, docs/report.md) into out's staging folder; the caller commits. Throws std::runtime_error naming the file if it cannot be written.
 void WriteBenchResults(const std::vector<BenchTable>& tables, const config::OutputDir& out);
 
 /// Percentile p (0..100) of `values` by linear interpolation between order statistics; NaN if

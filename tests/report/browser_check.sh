@@ -24,21 +24,7 @@ fail() { echo "FAIL: $*" >&2; exit 1; }
 
 "$SAMPLE" "$WORK/out" > "$WORK/list.txt" || fail "report_sample failed"
 
-# load PAGE: dumps the DOM to $WORK/dom.html and the console lines to $WORK/console.txt.
-load() {
-  local page="$1"
-  # A fresh profile per page: no state (cache, crash reports) leaks between loads or runs.
-  rm -rf "$WORK/profile"
-  timeout 120 "$CHROMIUM" --headless --no-sandbox --disable-gpu --enable-logging=stderr --v=0 \
-    --user-data-dir="$WORK/profile" --no-first-run --no-default-browser-check \
-    --dump-dom "file://$page" > "$WORK/dom.html" 2> "$WORK/stderr.txt" \
-    || fail "chromium exited with an error on $page: $(tail -5 "$WORK/stderr.txt")"
-  # chromium's own start-up noise (D-Bus, GPU, sandbox) is not from the page; console messages
-  # are exactly the lines tagged CONSOLE.
-  grep -E ':CONSOLE[:(]' "$WORK/stderr.txt" > "$WORK/console.txt" || true
-  grep -q '</html>' "$WORK/dom.html" || fail "no DOM dumped for $page"
-}
-selfcheck() { grep -o 'data-selfcheck="[^"]*"' "$WORK/dom.html" | head -1 | sed 's/^data-selfcheck="//; s/"$//'; }
+source "$(dirname "$0")/browser_lib.bash"
 
 good=0
 while read -r kind page images plots; do
