@@ -1,0 +1,26 @@
+# A user's own task, written as data only (docs/examples/lift_tray: a task file and an object
+# file outside assets/): odil demo --task-file records it, odil run --task-file runs a trial of
+# it end to end, and a broken copy of the file is refused naming the field.
+source "$(dirname "$0")/lib.bash"
+EXAMPLE="$(cd "$(dirname "$0")/../../docs/examples/lift_tray" && pwd)"
+
+"$ODIL" demo --task-file "$EXAMPLE/lift_tray.yaml" --out "$WORK/demo" --quiet > "$WORK/demo.log"
+grep -q "^task: lift_tray" "$WORK/demo/demo.yaml" || fail "the demo names the user's task"
+"$ODIL" run --demo "$WORK/demo" --task-file "$EXAMPLE/lift_tray.yaml" --out "$WORK/run" --seed 2 \
+  --quiet > "$WORK/run.log" || true
+python3 - "$WORK/run/result.json" <<'PY'
+import json, sys
+r = json.load(open(sys.argv[1]))
+assert r['task'] == 'lift_tray' and r['complete'], r
+assert r['success'], (r['failure_stage'], r['failure_reason'])
+labels = [m['label'] for m in r['evaluation']['measurements']]
+assert any('upright' in l for l in labels) and any('above' in l for l in labels), labels
+print('user task ok: servo %.2f mm' % r['servo']['final_error_mm'])
+PY
+
+# A typo in the user's file is one line naming the file, the field and the line.
+sed -e 's/max_tilt_deg: 5/max_tilt_dg: 5/' -e "s|file: objects/tray.yaml|file: $EXAMPLE/objects/tray.yaml|" \
+  "$EXAMPLE/lift_tray.yaml" > "$WORK/broken.yaml"
+expect_fail "max_tilt_dg" "$ODIL" demo --task-file "$WORK/broken.yaml" --out "$WORK/d2" --quiet
+[ ! -e "$WORK/d2" ] || fail "a refused demo left a folder behind"
+echo ok
