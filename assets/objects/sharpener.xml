@@ -7,11 +7,11 @@
       mass="0.06" friction="1.0 0.01 0.001" contype="2" conaffinity="3"/>
 <geom name="${name}/floor" type="box" size="0.013 0.025 0.003" pos="0 -0.025 0.003" material="${name}/print"
       mass="0.01" friction="1.0 0.01 0.001" contype="2" conaffinity="3"/>
-<geom name="${name}/wall_xp" type="box" size="0.00375 0.025 0.012" pos="0.00925 -0.025 0.018" material="${name}/print"
+<geom name="${name}/wall_xp" type="box" size="0.00375 0.025 0.012" pos="0.00925 -0.025 0.018" material="${name}/wall_xp"
       mass="0.01" friction="1.0 0.01 0.001" contype="2" conaffinity="3"/>
-<geom name="${name}/wall_xn" type="box" size="0.00375 0.025 0.012" pos="-0.00925 -0.025 0.018" material="${name}/print"
+<geom name="${name}/wall_xn" type="box" size="0.00375 0.025 0.012" pos="-0.00925 -0.025 0.018" material="${name}/wall_xn"
       mass="0.01" friction="1.0 0.01 0.001" contype="2" conaffinity="3"/>
-<geom name="${name}/wall_yp" type="box" size="0.0055 0.00975 0.012" pos="0 -0.00975 0.018" material="${name}/print"
+<geom name="${name}/wall_yp" type="box" size="0.0055 0.00975 0.012" pos="0 -0.00975 0.018" material="${name}/wall_yp"
       mass="0.005" friction="1.0 0.01 0.001" contype="2" conaffinity="3"/>
-<geom name="${name}/wall_yn" type="box" size="0.0055 0.00975 0.012" pos="0 -0.04025 0.018" material="${name}/print"
+<geom name="${name}/wall_yn" type="box" size="0.0055 0.00975 0.012" pos="0 -0.04025 0.018" material="${name}/wall_yn"
       mass="0.005" friction="1.0 0.01 0.001" contype="2" conaffinity="3"/>

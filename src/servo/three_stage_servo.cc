@@ -400,7 +400,22 @@ void ThreeStageServo::Stage3(const StepInputs& in, const Pose& X_RE, StepRecord*
     return;
   }
   stage3_failures_ = 0;
-  const Vector6d& e = h.e;
+  Vector6d e = h.e;
+  if (!options_.six_dof) {
+    // 4-DoF (x, y, z, yaw; the paper's 4-DoF conditions): the tilt is known and held, so the
+    // only rotation left to servo is the yaw about R's z. Keep θu's component along R's z
+    // expressed in Cw (the same in CwB: both cameras have the demo tilt) and drop its roll and
+    // pitch: they are measurement error, and the worst-conditioned part of H on a narrow
+    // object (on insert_pencil's 26 mm wide sharpener the full |θu| stayed at 0.6-2.6° per frame
+    // through 55 s of stage 3, the true error ~0.5°). Kept, they (a) held |θu| above the
+    // convergence threshold until the timeout and (b) biased the translation, since the 2.5-D
+    // law's v compensates for a rotation (Z*[ρm]× L_ω⁻¹ θu) that the tilt-holding law never
+    // makes. docs/servo.md has the measurements.
+    const Pose X_RCw = X_RE * in.X_ECw;
+    const Eigen::Vector3d z_R_in_Cw = X_RCw.rotation().inverse() * Eigen::Vector3d::UnitZ();
+    const Eigen::Vector3d theta_u = e.tail<3>();
+    e.tail<3>() = theta_u.dot(z_R_in_Cw) * z_R_in_Cw;
+  }
   stage3_errors_.push_back(e);
   while (static_cast<int>(stage3_errors_.size()) > options_.converge_window) {
     stage3_errors_.pop_front();

@@ -56,7 +56,8 @@ struct BottleneckViews {
 
 struct ThreeStageServoOptions {
   /// 4-DoF (x, y, z, yaw about R's z; the tilt of the TCP is held at the demo bottleneck's, which
-  /// is what a yawed object implies) or full 6-DoF control and estimation.
+  /// is what a yawed object implies) or full 6-DoF control and estimation. In 4-DoF, stage 3
+  /// uses only the yaw component of the homography's θu (docs/servo.md, "4-DoF and 6-DoF").
   bool six_dof = false;
   double control_period_s = 0.1;  ///< The paper's 10 Hz.
 

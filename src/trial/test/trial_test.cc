@@ -42,12 +42,11 @@ void Print(const TrialResult& r) {
               1e3 * r.dX_RO_error_m, r.dX_RO_error_rad * 180.0 / M_PI, r.execution_s, r.wall_s);
 }
 
-// Disabled: the adapted left-arm grasp of the sharpener collides with the right gripper at the
-// bottleneck in the collision model (left/link5 / right/gripper_base) for most placements
-// (seeds 2, 3), and stage 3 does not always converge on the small sharpener (seeds 1, 4). The
-// task's script needs the arms further apart; see the issue notes. Run it with
-// --gtest_also_run_disabled_tests.
-TEST(Trial, DISABLED_InsertPencilEndToEnd) {
+// Stabilize-Act on the 11 mm hole with 2 mm clearance: the left arm grasps and lifts the
+// sharpener while the right arm waits at the bottleneck, then the right arm inserts the pencil.
+// `odil run` succeeded on seeds 1-6 when measured (servo 0.47-0.89 mm, docs/tasks.md); seed 3 is
+// the test's default because its placement turns the sharpener the most of them (-46°).
+TEST(Trial, InsertPencilEndToEnd) {
   const tasks::TaskSpec task = tasks::LoadTask("insert_pencil");
   const demo::Demonstration demo = RecordDemo(task);
   TrialOptions options;
@@ -57,7 +56,9 @@ TEST(Trial, DISABLED_InsertPencilEndToEnd) {
   });
   Print(r);
   EXPECT_TRUE(r.success) << r.failure_stage << ": " << r.failure_reason;
-  EXPECT_LT(r.servo_error_m, 0.003);
+  // The insertion itself needs the pencil within ~2 mm of the hole's axis (the task's
+  // tolerance), so the servo must end well inside that.
+  EXPECT_LT(r.servo_error_m, 0.002);
 }
 
 TEST(Trial, LiftRackEndToEnd) {
