@@ -42,6 +42,7 @@
 #include "odil/tasks/demonstrator.h"
 #include "odil/tasks/task_spec.h"
 #include "odil/trial/trial.h"
+#include "odil/trial/trial_config.h"
 #include "progress_line.h"
 #include "run_output.h"
 
@@ -67,6 +68,7 @@ struct BenchTasksArgs {
   int jobs = 0;
   std::string shard;
   std::string out;
+  std::string config;  // --config FILE (docs/config.md); empty: the defaults.
   bool force = false;
   bool quiet = false;
   bool verbose = false;
@@ -84,6 +86,10 @@ struct Manifest {
   int shard_index = 1;  // 1-based.
   int shard_count = 1;
   bool trial_reports = true;
+  /// The benchmark's configuration (trial::DumpTrialConfig, trial identity reset: the grid sets
+  /// method, condition and seed per trial). Every trial and the demos use it; a resume with
+  /// another config is a different benchmark.
+  std::string config;
 
   json ToJson() const {
     json t = json::array();
@@ -92,7 +98,7 @@ struct Manifest {
             {"tasks", t},                  {"conditions", conditions},
             {"methods", methods},          {"trials", trials},
             {"first_seed", first_seed},    {"shard", {{"index", shard_index}, {"count", shard_count}}},
-            {"trial_reports", trial_reports}};
+            {"trial_reports", trial_reports}, {"config", config}};
   }
   static Manifest FromJson(const json& j, const std::string& path) {
     if (!j.is_object() || j.value("format", "") != kManifestFormat) {
@@ -116,10 +122,26 @@ struct Manifest {
       m.shard_index = j.at("shard").at("index").get<int>();
       m.shard_count = j.at("shard").at("count").get<int>();
       m.trial_reports = j.value("trial_reports", true);
+      // Folders from before configuration files ran with the built-in defaults.
+      m.config = j.value("config", std::string());
+      if (m.config.empty()) m.config = trial::DumpTrialConfig(BenchConfig(trial::DefaultTrialConfig()));
     } catch (const json::exception& e) {
       throw std::runtime_error(path + ": malformed manifest: " + e.what());
     }
     return m;
+  }
+  /// The options every trial starts from (then its own method, condition and seed).
+  trial::TrialOptions Options(const std::string& source) const {
+    return trial::ParseTrialConfig(config, source + " (config)");
+  }
+  /// `options` with the per-trial identity reset, so that it compares equal across configs that
+  /// differ only there (the grid overrides it anyway).
+  static trial::TrialOptions BenchConfig(trial::TrialOptions options) {
+    const trial::TrialOptions defaults = trial::DefaultTrialConfig();
+    options.method = defaults.method;
+    options.condition = defaults.condition;
+    options.seed = defaults.seed;
+    return options;
   }
   /// Empty if `other` asks for the same trials; otherwise what differs.
   std::string Difference(const Manifest& other) const {
@@ -129,7 +151,35 @@ struct Manifest {
         return std::string(key) + " was " + a.at(key).dump() + ", now " + b.at(key).dump();
       }
     }
+    if (config != other.config) return "config " + ConfigDifference(config, other.config);
     return "";
+  }
+  /// The first key whose value differs between two dumps ("servo.timeout_s was 60, now 30").
+  static std::string ConfigDifference(const std::string& a, const std::string& b) {
+    std::istringstream sa(a), sb(b);
+    std::vector<std::string> path;  // Section keys by indentation level.
+    for (std::string la, lb; std::getline(sa, la);) {
+      if (!std::getline(sb, lb)) lb.clear();
+      const std::size_t indent = la.find_first_not_of(' ');
+      const std::size_t colon = la.find(':');
+      if (indent == std::string::npos || la[indent] == '#' || colon == std::string::npos) continue;
+      path.resize(indent / 2);
+      const std::string key = la.substr(indent, colon - indent);
+      if (la != lb) {
+        auto value = [](const std::string& line) {
+          const std::size_t c = line.find(':');
+          std::string v = c == std::string::npos ? line : line.substr(c + 1);
+          v = v.substr(0, v.find("  #"));
+          v.erase(0, v.find_first_not_of(' '));
+          return v;
+        };
+        std::string dotted;
+        for (const std::string& p : path) dotted += p + ".";
+        return dotted + key + " was " + value(la) + ", now " + value(lb);
+      }
+      path.push_back(key);
+    }
+    return "differs";
   }
 };
 
@@ -265,6 +315,7 @@ Manifest ManifestFromArgs(const BenchTasksArgs& args) {
     m.shard_count = n;
   }
   m.trial_reports = !args.no_trial_reports;
+  m.config = trial::DumpTrialConfig(Manifest::BenchConfig(LoadConfigOrDefaults(args.config)));
   return m;
 }
 
@@ -322,6 +373,9 @@ void PrepareFolder(const fs::path& out, const Manifest& manifest, bool force, co
   fs::create_directories(out / "logs", ec);
   if (ec) throw std::runtime_error("--out " + out.string() + ": cannot create folders: " + ec.message());
   WriteJsonFile(manifest_path, manifest.ToJson());
+  // The configuration as a file of its own, for people and for `odil run --config` (bench.json
+  // holds the same text and is what trials and resumes read).
+  report::WriteFileAtomically(out / "config.yaml", manifest.config);
 }
 
 /// Staging folders a killed child left behind (".seed_3.partial-PID").
@@ -358,7 +412,7 @@ std::map<std::string, std::string> EnsureDemos(const fs::path& out, const Manife
     }
     const auto t0 = Clock::now();
     const tasks::TaskSpec task = tasks::LoadTask(source);
-    sim::WorldOptions world_options;
+    sim::WorldOptions world_options = m.Options((out / "bench.json").string()).world;
     world_options.seed = 0;
     std::unique_ptr<sim::World> world = tasks::MakeWorld(task, world_options);
     const tasks::DemonstratorResult recorded = tasks::RecordDemonstration(*world, task, {});
@@ -390,7 +444,7 @@ void RunOneTrial(const BenchTasksArgs& args) {
   const fs::path demo_dir = out / "demos" / id.task;
   const demo::Demonstration demo = demo::LoadDemonstration(demo_dir);
   const tasks::TaskSpec task = tasks::LoadTask(source);
-  trial::TrialOptions options;
+  trial::TrialOptions options = m.Options((out / "bench.json").string());
   options.seed = id.seed;
   options.condition = tasks::ConditionFromString(id.condition);
   options.method = trial::MethodFromString(id.method);
@@ -403,10 +457,14 @@ void RunOneTrial(const BenchTasksArgs& args) {
   folder.key_frame_pngs = false;  // The report embeds them; hundreds of PNGs add nothing.
   folder.report_image_width_px = 480;
   folder.links = {{"benchmark index", fs::relative(out / "report.html", out / id.Dir()).string()}};
+  // This trial's own config (its method, condition and seed): `odil run --demo demos/TASK
+  // --config trials/.../config.yaml` repeats it alone.
+  folder.config_yaml = trial::DumpTrialConfig(options);
   if (m.trial_reports) {
     WriteRunFolder(dir.staging(), demo, result, folder);
   } else {
     WriteJsonFile(dir.staging() / "result.json", TrialResultToJson(result, folder.demo_path, true));
+    report::WriteFileAtomically(dir.staging() / "config.yaml", folder.config_yaml);
   }
   dir.Commit();
   std::printf("%s: %s\n", id.Key().c_str(), result.success ? "success" : "failure");
@@ -840,6 +898,7 @@ std::string CommandLine(const BenchTasksArgs& args, const Manifest& m) {
                            conditions, "--methods", methods, "--first-seed", std::to_string(m.first_seed)});
   if (m.shard_count > 1) argv.insert(argv.end(), {"--shard", args.shard});
   if (args.jobs > 0) argv.insert(argv.end(), {"--jobs", std::to_string(args.jobs)});
+  if (!args.config.empty()) argv.insert(argv.end(), {"--config", args.config});
   argv.insert(argv.end(), {"--out", args.out});
   return ShellJoin(argv);
 }
@@ -940,6 +999,7 @@ void RunMerge(const MergeArgs& args) {
     }
   }
   WriteJsonFile(out.staging() / "bench.json", merged->ToJson());
+  report::WriteFileAtomically(out.staging() / "config.yaml", merged->config);
   std::vector<std::string> argv = {"odil", "bench", "tasks-merge", "--out", args.out};
   argv.insert(argv.end(), args.inputs.begin(), args.inputs.end());
   const std::string command = ShellJoin(argv);
@@ -967,6 +1027,9 @@ void RegisterBenchTasks(CLI::App& bench) {
     cmd->add_option("--jobs", args->jobs, "Trials run in parallel processes (default: the number of cores)");
     cmd->add_option("--shard", args->shard, "Run only slice i of n (1-based, e.g. 2/4); merge with tasks-merge");
     cmd->add_option("--out", args->out, "Benchmark folder (resumed if it holds the same benchmark)")->required();
+    AddConfigOption(*cmd, &args->config)->description(
+        "YAML configuration of every trial and demo (docs/config.md; its trial method, condition "
+        "and seed are set by the grid); copied to OUT/config.yaml, and a resume must use the same");
     cmd->add_flag("--force", args->force, "Start over in an --out folder that holds something else");
     cmd->add_flag("--no-trial-reports", args->no_trial_reports, "Write only result.json per trial");
     cmd->add_flag("--quiet", args->quiet, "No progress lines (the tables are still printed)");

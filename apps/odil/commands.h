@@ -3,6 +3,12 @@
 
 #include <CLI/CLI.hpp>
 
+#include <string>
+
+namespace odil::trial {
+struct TrialOptions;
+}
+
 namespace odil::app {
 
 void RegisterSimCommands(CLI::App& app);
@@ -18,5 +24,13 @@ void RegisterBenchRealdata(CLI::App& bench);
 void RegisterBenchTasks(CLI::App& bench);
 /// `odil pose` (apps/odil/pose_command.cc).
 void RegisterPoseCommand(CLI::App& app);
+/// `odil config show` (apps/odil/config_command.cc).
+void RegisterConfigCommand(CLI::App& app);
+
+/// The `--config FILE` option every trial-running command takes (docs/config.md).
+CLI::Option* AddConfigOption(CLI::App& cmd, std::string* path);
+/// The configuration in `path` on top of the defaults, or the defaults if `path` is empty
+/// (trial::LoadTrialConfig; throws config::ConfigError naming the file and the key).
+trial::TrialOptions LoadConfigOrDefaults(const std::string& path);
 
 }  // namespace odil::app

@@ -33,6 +33,7 @@ int main(int argc, char** argv) {
   odil::app::RegisterSimCommands(app);
   odil::app::RegisterTaskCommands(app);
   odil::app::RegisterPoseCommand(app);
+  odil::app::RegisterConfigCommand(app);
   CLI::App* bench = app.add_subcommand("bench", "Benchmarks that print the paper's tables");
   bench->require_subcommand(1);
   odil::app::RegisterBenchKinematics(*bench);

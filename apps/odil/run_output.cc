@@ -205,6 +205,10 @@ void WriteRunFolder(const std::filesystem::path& dir, const demo::Demonstration&
                                                        !result.interrupted));
   WriteStepLog(dir / "steps.csv", result.servo);
   std::vector<report::Link> links = {{"result.json", "result.json"}, {"steps.csv", "steps.csv"}};
+  if (!options.config_yaml.empty()) {
+    report::WriteFileAtomically(dir / "config.yaml", options.config_yaml);
+    links.push_back({"config.yaml", "config.yaml"});
+  }
   if (options.key_frame_pngs) {
     camera::WriteRgbPng((dir / "bottleneck_global.png").string(), demo.global.frame.rgb);
     camera::WriteRgbPng((dir / "bottleneck_wrist.png").string(), demo.wrist.frame.rgb);

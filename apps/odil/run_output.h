@@ -1,6 +1,7 @@
 #pragma once
 // What one test trial leaves on disk, shared by `odil run` (one trial) and `odil bench tasks`
-// (hundreds): result.json (docs/cli.md "result.json"), steps.csv, key frames and report.html.
+// (hundreds): result.json (docs/cli.md "result.json"), steps.csv, key frames, report.html and
+// config.yaml (the effective configuration, docs/config.md: `odil run --config` re-runs it).
 
 #include <nlohmann/json.hpp>
 
@@ -29,10 +30,13 @@ struct RunFolderOptions {
   int report_image_width_px = 960;  ///< Report images are JPEG, downscaled to this width.
   /// Extra links in the report (e.g. back to a benchmark's index), relative to the folder.
   std::vector<report::Link> links;
+  /// The trial's effective configuration (trial::DumpTrialConfig), written as config.yaml
+  /// beside result.json so that the run can be repeated exactly; nothing if empty.
+  std::string config_yaml;
 };
 
-/// Writes result.json, steps.csv, report.html (and PNGs, video as asked) into `dir`, which must
-/// exist. Throws std::runtime_error naming a file that cannot be written.
+/// Writes result.json, steps.csv, report.html, config.yaml (and PNGs, video as asked) into `dir`,
+/// which must exist. Throws std::runtime_error naming a file that cannot be written.
 void WriteRunFolder(const std::filesystem::path& dir, const demo::Demonstration& demo,
                     const trial::TrialResult& result, const RunFolderOptions& options,
                     const ProgressFn& progress = nullptr);

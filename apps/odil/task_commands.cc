@@ -16,11 +16,13 @@
 #include "odil/camera/image_io.h"
 #include "odil/config/output_dir.h"
 #include "odil/demo/demonstration.h"
+#include "odil/report/html_report.h"
 #include "odil/report/run_report.h"
 #include "odil/report/video_writer.h"
 #include "odil/tasks/demonstrator.h"
 #include "odil/tasks/task_spec.h"
 #include "odil/trial/trial.h"
+#include "odil/trial/trial_config.h"
 #include "run_output.h"
 
 namespace odil::app {
@@ -81,6 +83,7 @@ struct DemoArgs {
   std::string task;
   std::string task_file;
   std::string out;
+  std::string config;  // Its world section is used (noise, calibration error, render, rates).
   std::uint64_t seed = 0;
   bool force = false;
   bool quiet = false;
@@ -92,10 +95,13 @@ void RunDemo(const DemoArgs& args) {
   }
   const Progress progress(args.quiet);
   const tasks::TaskSpec task = tasks::LoadTask(args.task.empty() ? args.task_file : args.task);
+  const trial::TrialOptions configured = LoadConfigOrDefaults(args.config);
   CheckOutput(args.out, args.force, "--out");
   progress("task " + task.name + " (" + coordination::ToString(task.paradigm) + "), seed " +
            std::to_string(args.seed));
-  sim::WorldOptions world_options;
+  // The demo's world seed is --seed (default 0), not the config's trial seed: a test trial
+  // must not share the demonstration's calibration-error draws (docs/config.md).
+  sim::WorldOptions world_options = configured.world;
   world_options.seed = args.seed;
   std::unique_ptr<sim::World> world = tasks::MakeWorld(task, world_options);
   tasks::DemonstratorOptions options;
@@ -107,6 +113,9 @@ void RunDemo(const DemoArgs& args) {
                              recorded.message);
   }
   demo::SaveDemonstration(recorded.demonstration, args.out, args.force);
+  // What the demo was recorded with (only its world section applies), beside the demo.
+  report::WriteFileAtomically(std::filesystem::path(args.out) / "config.yaml",
+                              trial::DumpTrialConfig(configured));
   const demo::Demonstration& d = recorded.demonstration;
   std::printf("demo of %s written to %s: %.1f s of motion, %zu samples, paradigm %s\n",
               task.name.c_str(), args.out.c_str(), d.trajectory.duration_s(), d.trajectory.size(),
@@ -128,9 +137,14 @@ struct RunArgs {
   std::string demo;
   std::string task_file;
   std::string out;
+  std::string config;
+  // Override the config's trial section when given on the command line (the *_given flags).
   std::uint64_t seed = 1;
   std::string condition = "4dof";
   std::string method = "odil";
+  bool seed_given = false;
+  bool condition_given = false;
+  bool method_given = false;
   bool force = false;
   bool quiet = false;
   bool video = false;
@@ -138,23 +152,27 @@ struct RunArgs {
 
 void RunRun(const RunArgs& args) {
   const Progress progress(args.quiet);
+  // Effective settings: the defaults, then --config FILE, then the flags given explicitly. The
+  // file is read first so that a bad key fails at once.
+  trial::TrialOptions options = LoadConfigOrDefaults(args.config);
   const demo::Demonstration demo = demo::LoadDemonstration(args.demo);
   const tasks::TaskSpec task = tasks::LoadTask(args.task_file.empty() ? demo.task : args.task_file);
-  trial::TrialOptions options;
-  options.seed = args.seed;
-  options.condition = tasks::ConditionFromString(args.condition);
-  options.method = trial::MethodFromString(args.method);
+  if (args.seed_given) options.seed = args.seed;
+  if (args.condition_given) options.condition = tasks::ConditionFromString(args.condition);
+  if (args.method_given) options.method = trial::MethodFromString(args.method);
   options.keep_frames = args.video;
   config::OutputDir out(args.out, args.force);
   InterruptGuard interrupt;
   options.stop = &g_stop;
-  progress("run " + task.name + " with " + args.method + ", condition " + args.condition +
-           ", seed " + std::to_string(args.seed) + " (Ctrl-C stops cleanly)");
+  progress("run " + task.name + " with " + trial::ToString(options.method) + ", condition " +
+           tasks::ToString(options.condition) + ", seed " + std::to_string(options.seed) +
+           (args.config.empty() ? "" : ", config " + args.config) + " (Ctrl-C stops cleanly)");
   const trial::TrialResult result = trial::RunTrial(demo, task, options, progress);
 
   RunFolderOptions folder;
   folder.demo_path = args.demo;
   folder.video = args.video;
+  folder.config_yaml = trial::DumpTrialConfig(options);
   WriteRunFolder(out.staging(), demo, result, folder, progress);
   out.Commit();
   std::printf("%s: %s%s%s\n", args.out.c_str(),
@@ -182,6 +200,9 @@ void RegisterTaskCommands(CLI::App& app) {
     cmd->add_option("--task-file", args->task_file, "A task file (docs/tasks.md)");
     cmd->add_option("--out", args->out, "Demo folder to write (docs/demo-format.md)")->required();
     cmd->add_option("--seed", args->seed, "World seed (sensor noise, calibration error)");
+    AddConfigOption(*cmd, &args->config)->description(
+        "YAML configuration (docs/config.md): its world section (noise, calibration error, "
+        "render) is used");
     cmd->add_flag("--force", args->force, "Replace an existing --out folder");
     cmd->add_flag("--quiet", args->quiet, "No progress lines");
     cmd->callback([args] { RunDemo(*args); });
@@ -192,14 +213,25 @@ void RegisterTaskCommands(CLI::App& app) {
         "run", "One test trial: place the object anew, 3-VS to the bottleneck, replay, evaluate");
     cmd->add_option("--demo", args->demo, "Demo folder written by `odil demo`")->required();
     cmd->add_option("--out", args->out, "Run folder to write")->required();
-    cmd->add_option("--seed", args->seed, "Trial seed (object placement, noise)");
-    cmd->add_option("--condition", args->condition, "4dof | 4dof+ | 6dof+");
-    cmd->add_option("--method", args->method, "odil | fgr_icp | dinobot | robotap");
+    AddConfigOption(*cmd, &args->config)->description(
+        "YAML configuration (docs/config.md); RUN/config.yaml of an earlier run repeats it "
+        "exactly; --seed, --condition, --method override its trial section");
+    CLI::Option* seed =
+        cmd->add_option("--seed", args->seed, "Trial seed (object placement, noise; default 1)");
+    CLI::Option* condition =
+        cmd->add_option("--condition", args->condition, "4dof | 4dof+ | 6dof+ (default 4dof)");
+    CLI::Option* method = cmd->add_option("--method", args->method,
+                                          "odil | fgr_icp | dinobot | robotap (default odil)");
     cmd->add_option("--task-file", args->task_file, "Task file (default: the demo's task)");
     cmd->add_flag("--video", args->video, "Also write run.mp4 (both cameras, every step)");
     cmd->add_flag("--force", args->force, "Replace an existing --out folder");
     cmd->add_flag("--quiet", args->quiet, "No progress lines");
-    cmd->callback([args] { RunRun(*args); });
+    cmd->callback([args, seed, condition, method] {
+      args->seed_given = seed->count() > 0;
+      args->condition_given = condition->count() > 0;
+      args->method_given = method->count() > 0;
+      RunRun(*args);
+    });
   }
   {
     CLI::App* cmd = app.add_subcommand("tasks", "List the built-in tasks");

@@ -11,9 +11,12 @@ grep -q "Task success (paper Table II, simulated)" "$WORK/bench.log" || fail "no
 grep -q "^odil bench tasks --quick" "$WORK/bench.log" || fail "the command line is printed first"
 grep -q "trials/hour" "$WORK/bench.log" || fail "throughput is printed"
 grep -q "ETA" "$WORK/bench.err" || fail "progress shows an ETA"
-for f in results.md results.json report.html bench.json demos/lift_rack/demo.yaml; do
+for f in results.md results.json report.html bench.json config.yaml demos/lift_rack/demo.yaml; do
   [ -s "$OUT/$f" ] || fail "bench tasks wrote no $f"
 done
+# Without --config the benchmark's config is the defaults (docs/config.md).
+"$ODIL" config show > "$WORK/defaults.yaml"
+cmp -s "$OUT/config.yaml" "$WORK/defaults.yaml" || fail "OUT/config.yaml is not the defaults"
 python3 - "$OUT/results.json" <<'PY'
 import json, os, sys
 r = json.load(open(sys.argv[1]))
@@ -26,6 +29,9 @@ for t in trials:
     assert (t['failure_reason'] == '') == t['success'], t
     folder = os.path.join(os.path.dirname(sys.argv[1]), t['folder'])
     assert os.path.isfile(os.path.join(folder, 'report.html')), folder
+    # The trial's own config, re-runnable with `odil run --config`: its method and seed.
+    config = open(os.path.join(folder, 'config.yaml')).read()
+    assert '\n  method: %s  #' % t['method'] in config and '\n  seed: 1  #' in config, folder
 odil = [t for t in trials if t['method'] == 'odil'][0]
 assert odil['success'], odil
 table = r['tables'][0]
@@ -38,11 +44,21 @@ PY
 "$ODIL" bench tasks --quick --trials 1 --tasks lift_rack --out "$OUT" > /dev/null 2> "$WORK/resume.err"
 grep -q "4 already done, 0 to run" "$WORK/resume.err" || fail "resume: $(cat "$WORK/resume.err")"
 
-# Shards: 1/2 and 2/2 of two open-loop trials, merged, give the one-run table.
+# A resume with another config is a different benchmark, and the message names the key.
+printf 'servo:\n  timeout_s: 30\n' > "$WORK/other.yaml"
+expect_fail "config servo.timeout_s was 60, now 30" \
+  "$ODIL" bench tasks --quick --trials 1 --tasks lift_rack --out "$OUT" --config "$WORK/other.yaml" --quiet
+
+# Shards: 1/2 and 2/2 of two open-loop trials, merged, give the one-run table. Both use a
+# config, which the trial processes must apply (their config.yaml shows it).
+printf 'servo:\n  timeout_s: 45\n' > "$WORK/shard.yaml"
 "$ODIL" bench tasks --trials 2 --tasks lift_rack --conditions 4dof --methods fgr_icp --shard 1/2 \
-  --out "$WORK/s1" --quiet > /dev/null
+  --config "$WORK/shard.yaml" --out "$WORK/s1" --quiet > /dev/null
 "$ODIL" bench tasks --trials 2 --tasks lift_rack --conditions 4dof --methods fgr_icp --shard 2/2 \
-  --out "$WORK/s2" --quiet > /dev/null
+  --config "$WORK/shard.yaml" --out "$WORK/s2" --quiet > /dev/null
+grep -q "^  timeout_s: 45 " "$WORK/s1/config.yaml" || fail "the shard's config.yaml holds --config"
+[ "$(grep -rl --include=config.yaml '^  timeout_s: 45 ' "$WORK/s1/trials" | wc -l)" == 1 ] \
+  || fail "the trial process did not use --config"
 [ "$(find "$WORK/s1/trials" -name result.json | wc -l)" == 1 ] || fail "shard 1/2 ran one trial"
 "$ODIL" bench tasks-merge --out "$WORK/merged" "$WORK/s1" "$WORK/s2" > "$WORK/merge.log" 2>&1
 python3 - "$WORK/merged/results.json" "$WORK/s1/results.json" <<'PY'

@@ -1,0 +1,766 @@
+#include "odil/trial/trial_config.h"
+
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <functional>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+#include <utility>
+
+#include "odil/config/yaml_node.h"
+#include "odil/perception/matcher.h"
+
+namespace odil::trial {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+/// A valid interval of a number, with open or closed ends; Any() = every finite value.
+struct Range {
+  double lo = -kInf;
+  double hi = kInf;
+  bool lo_open = false;
+  bool hi_open = false;
+
+  bool Contains(double v) const {
+    if (!std::isfinite(v)) return false;
+    if (lo_open ? !(v > lo) : !(v >= lo)) return false;
+    if (hi_open ? !(v < hi) : !(v <= hi)) return false;
+    return true;
+  }
+  std::string Text() const;
+  /// A value just outside (for tests): the open bound itself, or 1 beyond a closed one.
+  bool Outside(double* v) const {
+    if (std::isfinite(lo)) {
+      *v = lo_open ? lo : lo - 1.0;
+      return true;
+    }
+    if (std::isfinite(hi)) {
+      *v = hi_open ? hi : hi + 1.0;
+      return true;
+    }
+    return false;
+  }
+};
+Range Any() { return {}; }
+Range Gt(double a) { return {a, kInf, true, false}; }   // (a, inf)
+Range Ge(double a) { return {a, kInf, false, false}; }  // [a, inf)
+Range Closed(double a, double b) { return {a, b, false, false}; }
+Range OpenClosed(double a, double b) { return {a, b, true, false}; }
+Range ClosedOpen(double a, double b) { return {a, b, false, true}; }
+Range Open(double a, double b) { return {a, b, true, true}; }
+
+/// The shortest %g form that reads back to the same double (round-trip exact dumps).
+std::string FormatDouble(double v) {
+  char buffer[64];
+  // Whole numbers as integers ("2000", not %g's shortest "2e+03"); exact below 2^53.
+  if (v == std::floor(v) && std::fabs(v) < 1e15) {
+    std::snprintf(buffer, sizeof(buffer), "%.0f", v);
+    return buffer;
+  }
+  for (int precision = 1; precision <= 17; ++precision) {
+    std::snprintf(buffer, sizeof(buffer), "%.*g", precision, v);
+    if (std::strtod(buffer, nullptr) == v) break;
+  }
+  return buffer;
+}
+
+std::string Range::Text() const {
+  const bool has_lo = std::isfinite(lo), has_hi = std::isfinite(hi);
+  if (!has_lo && !has_hi) return "";
+  if (has_lo && !has_hi) return std::string(lo_open ? "> " : ">= ") + FormatDouble(lo);
+  if (!has_lo) return std::string(hi_open ? "< " : "<= ") + FormatDouble(hi);
+  return std::string(lo_open ? "(" : "[") + FormatDouble(lo) + ", " + FormatDouble(hi) +
+         (hi_open ? ")" : "]");
+}
+
+std::string Quote(const std::string& s) {
+  std::string q = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') q += '\\';
+    q += c;
+  }
+  return q + "\"";
+}
+
+std::string Join(const std::vector<std::string>& items) {
+  std::string s;
+  for (const std::string& item : items) s += (s.empty() ? "" : ", ") + item;
+  return s;
+}
+
+/// The field list's three uses: load a YAML tree into the options, dump the options as YAML,
+/// list the keys. The Visit functions below call these once per field, in file order.
+class Fields {
+ public:
+  enum class Mode { kLoad, kDump, kList };
+
+  explicit Fields(Mode mode, config::YamlNode root = config::YamlNode(YAML::Node(), "", ""))
+      : mode_(mode) {
+    stack_.push_back({std::move(root), {}, ""});
+  }
+
+  /// A nested map. `validate` runs after loading it (the options' own Validate(), for the
+  /// cross-field rules the per-field ranges cannot express); its message is prefixed by the
+  /// file and the section's dotted key.
+  void Section(const char* key, const std::function<void()>& body,
+               const std::function<void()>& validate = nullptr) {
+    Level& parent = stack_.back();
+    parent.keys.push_back(key);
+    const std::string path = parent.path.empty() ? key : parent.path + "." + key;
+    config::YamlNode node = parent.node[key];
+    if (mode_ == Mode::kLoad && node.raw().IsDefined() && !node.raw().IsNull() && !node.IsMap()) {
+      node.Fail("expected a map of settings");
+    }
+    if (mode_ == Mode::kDump) out_ << Indent() << key << ":\n";
+    stack_.push_back({node, {}, path});
+    body();
+    if (mode_ == Mode::kLoad) {
+      stack_.back().node.CheckKeys(stack_.back().keys);
+    }
+    stack_.pop_back();
+    if (mode_ == Mode::kLoad && validate) {
+      // The options' Validate() names the struct field but not the file (some throw
+      // ConfigError, most std::invalid_argument): prefix both with the file and the section.
+      try {
+        validate();
+      } catch (const std::exception& e) {
+        node.Fail(e.what());
+      }
+    }
+  }
+
+  void Number(const char* key, double& v, Range range, const char* unit = "") {
+    Info(key, "number", range, unit);
+    if (mode_ == Mode::kDump) Line(key, FormatDouble(v), Comment(unit, range.Text()));
+    if (mode_ != Mode::kLoad) return;
+    const config::YamlNode node = Child(key);
+    if (!node.IsDefined()) return;
+    const double value = node.AsDouble();
+    if (!range.Contains(value)) OutOfRange(node, range, unit);
+    v = value;
+  }
+
+  void Integer(const char* key, int& v, Range range, const char* unit = "") {
+    Info(key, "integer", range, unit);
+    if (mode_ == Mode::kDump) Line(key, std::to_string(v), Comment(unit, range.Text()));
+    if (mode_ != Mode::kLoad) return;
+    const config::YamlNode node = Child(key);
+    if (!node.IsDefined()) return;
+    const int value = node.AsInt();
+    if (!range.Contains(value)) OutOfRange(node, range, unit);
+    v = value;
+  }
+
+  void Integer64(const char* key, std::int64_t& v, Range range, const char* unit = "") {
+    Info(key, "integer", range, unit);
+    if (mode_ == Mode::kDump) Line(key, std::to_string(v), Comment(unit, range.Text()));
+    if (mode_ != Mode::kLoad) return;
+    const config::YamlNode node = Child(key);
+    if (!node.IsDefined()) return;
+    long long value = 0;
+    if (!node.raw().IsScalar() || !YAML::convert<long long>::decode(node.raw(), value)) {
+      node.Fail("expected an integer, got '" + Scalar(node) + "'");
+    }
+    if (!range.Contains(static_cast<double>(value))) OutOfRange(node, range, unit);
+    v = value;
+  }
+
+  /// A random seed: any unsigned 64-bit integer.
+  void Seed(const char* key, std::uint64_t& v) {
+    Info(key, "integer", Ge(0), "");
+    if (mode_ == Mode::kDump) Line(key, std::to_string(v), "# >= 0");
+    if (mode_ != Mode::kLoad) return;
+    const config::YamlNode node = Child(key);
+    if (!node.IsDefined()) return;
+    unsigned long long value = 0;
+    const std::string text = Scalar(node);
+    // yaml-cpp would wrap a negative number around; a seed is never negative.
+    if (!node.raw().IsScalar() || text.empty() || text[0] == '-' ||
+        !YAML::convert<unsigned long long>::decode(node.raw(), value)) {
+      node.Fail("expected an integer >= 0, got '" + text + "'");
+    }
+    v = value;
+  }
+
+  void Flag(const char* key, bool& v) {
+    Info(key, "bool", Any(), "");
+    if (mode_ == Mode::kList) fields_.back().range = "true or false";
+    if (mode_ == Mode::kDump) Line(key, v ? "true" : "false", "");
+    if (mode_ != Mode::kLoad) return;
+    const config::YamlNode node = Child(key);
+    if (node.IsDefined()) v = node.AsBool();
+  }
+
+  /// Free text (a path); written quoted.
+  void Text(const char* key, std::string& v, const char* what) {
+    Info(key, "string", Any(), "");
+    if (mode_ == Mode::kDump) Line(key, Quote(v), std::string("# ") + what);
+    if (mode_ != Mode::kLoad) return;
+    const config::YamlNode node = Child(key);
+    if (node.IsDefined()) v = node.AsString();
+  }
+
+  /// One of a few names.
+  void Choice(const char* key, std::string& v, const std::vector<std::string>& choices) {
+    Info(key, "choice", Any(), "");
+    if (mode_ == Mode::kList) fields_.back().range = "one of: " + Join(choices);
+    if (mode_ == Mode::kDump) Line(key, v, "# " + Join(choices));
+    if (mode_ != Mode::kLoad) return;
+    const config::YamlNode node = Child(key);
+    if (!node.IsDefined()) return;
+    const std::string value = node.AsString();
+    for (const std::string& c : choices) {
+      if (value == c) {
+        v = value;
+        return;
+      }
+    }
+    node.Fail("'" + value + "' is not one of: " + Join(choices));
+  }
+
+  /// An enum written as its name.
+  template <class E>
+  void Enum(const char* key, E& v, const std::vector<std::pair<std::string, E>>& names) {
+    std::vector<std::string> choices;
+    std::string current;
+    for (const auto& [name, value] : names) {
+      choices.push_back(name);
+      if (value == v) current = name;
+    }
+    Choice(key, current, choices);
+    if (mode_ != Mode::kLoad) return;
+    for (const auto& [name, value] : names) {
+      if (name == current) v = value;
+    }
+  }
+
+  void Vector6(const char* key, geometry::Vector6d& v, Range range, const char* unit) {
+    Info(key, "list of 6 numbers", range, unit);
+    if (mode_ == Mode::kDump) {
+      std::string list = "[";
+      for (int i = 0; i < 6; ++i) list += (i ? ", " : "") + FormatDouble(v[i]);
+      Line(key, list + "]", Comment(unit, range.Text()));
+    }
+    if (mode_ != Mode::kLoad) return;
+    const config::YamlNode node = Child(key);
+    if (!node.IsDefined()) return;
+    const geometry::Vector6d value = node.AsVector<6>();
+    for (int i = 0; i < 6; ++i) {
+      if (!range.Contains(value[i])) OutOfRange(node[static_cast<std::size_t>(i)], range, unit);
+    }
+    v = value;
+  }
+
+  std::string yaml() const { return out_.str(); }
+  const std::vector<ConfigFieldInfo>& fields() const { return fields_; }
+
+ private:
+  struct Level {
+    config::YamlNode node;
+    std::vector<std::string> keys;  ///< Keys this level accepts (for the unknown-key check).
+    std::string path;
+  };
+
+  /// The child `key` of the current map (recorded as known). An explicit empty value
+  /// ("key:" with nothing after it) is an error, not a silent default.
+  config::YamlNode Child(const char* key) {
+    const config::YamlNode node = stack_.back().node[key];
+    if (node.raw().IsDefined() && node.raw().IsNull()) node.Fail("no value given");
+    return node;
+  }
+  static std::string Scalar(const config::YamlNode& node) {
+    return node.raw().IsScalar() ? node.raw().Scalar() : "a list or map";
+  }
+  [[noreturn]] static void OutOfRange(const config::YamlNode& node, const Range& range,
+                                      const std::string& unit) {
+    node.Fail(Scalar(node) + " is out of range: expected " + range.Text() +
+              (unit.empty() ? "" : " (" + unit + ")"));
+  }
+  void Info(const char* key, const char* type, const Range& range, const char* unit) {
+    Level& level = stack_.back();
+    level.keys.push_back(key);
+    if (mode_ != Mode::kList) return;
+    ConfigFieldInfo info;
+    info.key = level.path.empty() ? key : level.path + "." + key;
+    info.type = type;
+    info.range = range.Text();
+    info.unit = unit;
+    info.has_out_of_range_example = range.Outside(&info.out_of_range_example);
+    fields_.push_back(info);
+  }
+  static std::string Comment(const std::string& unit, const std::string& range) {
+    if (unit.empty() && range.empty()) return "";
+    if (unit.empty()) return "# " + range;
+    if (range.empty()) return "# " + unit;
+    return "# " + unit + ", " + range;
+  }
+  std::string Indent() const { return std::string(2 * (stack_.size() - 1), ' '); }
+  void Line(const char* key, const std::string& value, const std::string& comment) {
+    out_ << Indent() << key << ": " << value;
+    if (!comment.empty()) out_ << "  " << comment;
+    out_ << "\n";
+  }
+
+  Mode mode_;
+  std::vector<Level> stack_;
+  std::ostringstream out_;
+  std::vector<ConfigFieldInfo> fields_;
+};
+
+// --- The field lists: one per options struct, keys = the structs' field names ---------------
+// Ranges repeat the structs' Validate() for single fields (so the message names the key);
+// cross-field rules stay in Validate(), run by Section() after loading.
+
+void Visit(Fields& f, sim::CalibrationError& o) {
+  f.Number("translation_m", o.translation_m, ClosedOpen(0.0, 0.5), "m");
+  f.Number("rotation_rad", o.rotation_rad, ClosedOpen(0.0, M_PI / 2), "rad");
+}
+
+void Visit(Fields& f, sim::RenderOptions& o) {
+  f.Flag("shadows", o.shadows);
+  f.Flag("reflections", o.reflections);
+  f.Flag("skybox", o.skybox);
+  f.Integer("msaa_samples", o.msaa_samples, Closed(0, 16));
+  f.Integer("offscreen_width", o.offscreen_width, Ge(0), "px");
+  f.Integer("offscreen_height", o.offscreen_height, Ge(0), "px");
+  f.Integer("max_scene_geoms", o.max_scene_geoms, Ge(1));
+}
+
+void Visit(Fields& f, sim::MjcfOptions& o) {
+  f.Number("timestep_s", o.timestep_s, Gt(0.0), "s");
+  f.Number("kp_proximal", o.kp_proximal, Gt(0.0), "N m/rad");
+  f.Number("kd_proximal", o.kd_proximal, Ge(0.0), "N m s/rad");
+  f.Number("kp_distal", o.kp_distal, Gt(0.0), "N m/rad");
+  f.Number("kd_distal", o.kd_distal, Ge(0.0), "N m s/rad");
+  f.Number("armature", o.armature, Ge(0.0), "kg m^2");
+}
+
+void Visit(Fields& f, sim::WorldOptions& o) {
+  f.Number("control_period_s", o.control_period_s, Closed(0.005, 1.0), "s");
+  f.Flag("sensor_noise", o.sensor_noise);
+  f.Section("wrist_calibration_error", [&] { Visit(f, o.wrist_calibration_error); });
+  f.Section("global_calibration_error", [&] { Visit(f, o.global_calibration_error); });
+  f.Section(
+      "render", [&] { Visit(f, o.render); }, [&] { o.render.Validate(); });
+  f.Section("mjcf", [&] { Visit(f, o.mjcf); });
+}
+
+void Visit(Fields& f, estimation::BottleneckUkfOptions& o) {
+  f.Number("alpha", o.alpha, OpenClosed(0.0, 10.0));
+  f.Number("beta", o.beta, Ge(0.0));
+  f.Number("kappa", o.kappa, Any());
+  f.Number("max_sigma_point_rotation_rad", o.max_sigma_point_rotation_rad, Open(0.0, M_PI), "rad");
+  f.Integer("mean_max_iterations", o.mean_max_iterations, Ge(1));
+  f.Number("mean_tolerance_rad", o.mean_tolerance_rad, Open(0.0, 1e-3), "rad");
+  f.Vector6("process_noise_std", o.process_noise_std, Ge(0.0), "[m m m rad rad rad] per sqrt(s)");
+  f.Vector6("default_measurement_std", o.default_measurement_std, Gt(0.0), "[m m m rad rad rad]");
+  f.Number("measurement_covariance_scale", o.measurement_covariance_scale, Gt(0.0));
+  f.Flag("gating_enabled", o.gating_enabled);
+  f.Number("gate_probability", o.gate_probability, Open(0.0, 1.0));
+  f.Enum<estimation::NoiseAdaptation>("noise_adaptation", o.noise_adaptation,
+                                      {{"none", estimation::NoiseAdaptation::kNone},
+                                       {"sage_husa", estimation::NoiseAdaptation::kSageHusa}});
+  f.Number("adaptation_forgetting_factor", o.adaptation_forgetting_factor, Open(0.0, 1.0));
+  f.Number("adaptation_min_scale", o.adaptation_min_scale, OpenClosed(0.0, 1.0));
+  f.Number("adaptation_max_scale", o.adaptation_max_scale, Ge(1.0));
+  f.Number("symmetry_tolerance", o.symmetry_tolerance, ClosedOpen(0.0, 1e-3));
+}
+
+void Visit(Fields& f, estimation::RelativePoseThresholds& o) {
+  f.Number("max_translation_m", o.max_translation_m, Gt(0.0), "m");
+  f.Number("max_rotation_rad", o.max_rotation_rad, Gt(0.0), "rad");
+  f.Number("max_translation_std_m", o.max_translation_std_m, Gt(0.0), "m");
+  f.Number("max_rotation_std_rad", o.max_rotation_std_rad, Gt(0.0), "rad");
+  f.Number("max_innovation_translation_m", o.max_innovation_translation_m, Gt(0.0), "m");
+  f.Number("max_innovation_rotation_rad", o.max_innovation_rotation_rad, Gt(0.0), "rad");
+}
+
+void Visit(Fields& f, servo::TwoHalfDLawOptions& o) {
+  f.Number("gain_per_s", o.gain_per_s, Gt(0.0), "1/s");
+  f.Number("max_linear_speed_m_s", o.max_linear_speed_m_s, Gt(0.0), "m/s");
+  f.Number("max_angular_speed_rad_s", o.max_angular_speed_rad_s, Gt(0.0), "rad/s");
+  f.Number("converged_translation", o.converged_translation, Gt(0.0), "normalized (|dp| / Z*)");
+  f.Number("converged_rotation_rad", o.converged_rotation_rad, Gt(0.0), "rad");
+}
+
+/// `with_mode`: ThreeStageServo overrides the mode (always 6-DoF), so its file has no such key.
+void Visit(Fields& f, kinematics::DifferentialIkOptions& o, bool with_mode) {
+  if (with_mode) {
+    f.Enum<kinematics::IkMode>(
+        "mode", o.mode, {{"6dof", kinematics::IkMode::k6Dof}, {"4dof", kinematics::IkMode::k4Dof}});
+  }
+  f.Number("rotation_weight_m", o.rotation_weight_m, Open(0.0, 10.0), "m/rad");
+  f.Number("manipulability_ratio", o.manipulability_ratio, ClosedOpen(0.0, 1.0));
+  f.Number("max_damping_m", o.max_damping_m, ClosedOpen(0.0, 1.0), "m");
+  f.Number("velocity_limit_fraction", o.velocity_limit_fraction, OpenClosed(0.0, 1.0));
+  f.Number("joint_limit_margin_rad", o.joint_limit_margin_rad, ClosedOpen(0.0, 1.0), "rad");
+  f.Number("joint_limit_gain", o.joint_limit_gain, ClosedOpen(0.0, 1000.0), "1/s");
+}
+
+void Visit(Fields& f, perception::ClusterSegmenterOptions& o) {
+  f.Integer("stride_px", o.stride_px, Ge(1), "px");
+  f.Number("min_depth_m", o.min_depth_m, Ge(0.0), "m");
+  f.Number("max_depth_m", o.max_depth_m, Gt(0.0), "m");
+  f.Number("plane_distance_m", o.plane_distance_m, Gt(0.0), "m");
+  f.Integer("plane_ransac_iterations", o.plane_ransac_iterations, Ge(1));
+  f.Integer("plane_fit_max_points", o.plane_fit_max_points, Ge(3));
+  f.Number("min_plane_inlier_fraction", o.min_plane_inlier_fraction, Closed(0.0, 1.0));
+  f.Number("min_height_m", o.min_height_m, Ge(0.0), "m");
+  f.Number("max_height_m", o.max_height_m, Gt(0.0), "m");
+  f.Number("cluster_eps_m", o.cluster_eps_m, Gt(0.0), "m");
+  f.Integer("cluster_window_cells", o.cluster_window_cells, Ge(1), "lift cells");
+  f.Integer("min_cluster_points", o.min_cluster_points, Ge(3));
+  f.Integer("max_clusters", o.max_clusters, Ge(1));
+  f.Integer("hue_bins", o.hue_bins, Ge(1));
+  f.Integer("saturation_bins", o.saturation_bins, Ge(1));
+  f.Integer("value_bins", o.value_bins, Ge(1));
+  f.Number("achromatic_saturation", o.achromatic_saturation, ClosedOpen(0.0, 1.0));
+  f.Number("shape_voxel_m", o.shape_voxel_m, Gt(0.0), "m");
+  f.Number("normal_radius_m", o.normal_radius_m, Gt(0.0), "m");
+  f.Number("fpfh_radius_m", o.fpfh_radius_m, Gt(0.0), "m");
+  f.Number("weight_color", o.weight_color, Ge(0.0));
+  f.Number("weight_size", o.weight_size, Ge(0.0));
+  f.Number("weight_shape", o.weight_shape, Ge(0.0));
+  f.Number("size_sigma", o.size_sigma, Gt(0.0));
+  f.Number("max_size_ratio", o.max_size_ratio, Gt(1.0));
+  f.Number("min_score", o.min_score, Closed(0.0, 1.0));
+  f.Number("min_score_margin", o.min_score_margin, Closed(0.0, 1.0));
+  f.Number("mask_depth_tolerance_m", o.mask_depth_tolerance_m, Gt(0.0), "m");
+  f.Number("mask_min_height_m", o.mask_min_height_m, Ge(0.0), "m");
+  f.Integer("close_kernel_px", o.close_kernel_px, Ge(0), "px, 0, 1 or odd");
+}
+
+void Visit(Fields& f, perception::GlobalRegistrationOptions& o) {
+  f.Integer("stride_px", o.stride_px, Ge(1), "px");
+  f.Number("min_depth_m", o.min_depth_m, Ge(0.0), "m");
+  f.Number("max_depth_m", o.max_depth_m, Gt(0.0), "m");
+  f.Number("voxel_m", o.voxel_m, Gt(0.0), "m");
+  f.Number("coarse_voxel_m", o.coarse_voxel_m, Gt(0.0), "m");
+  f.Integer("outlier_neighbors", o.outlier_neighbors, Ge(0));
+  f.Number("outlier_std_ratio", o.outlier_std_ratio, Gt(0.0));
+  f.Integer("min_points", o.min_points, Ge(3));
+  f.Number("normal_radius_m", o.normal_radius_m, Gt(0.0), "m");
+  f.Number("fpfh_radius_m", o.fpfh_radius_m, Gt(0.0), "m");
+  f.Integer("fpfh_max_neighbors", o.fpfh_max_neighbors, Ge(3));
+  f.Flag("use_fgr", o.use_fgr);
+  f.Number("fgr_max_correspondence_m", o.fgr_max_correspondence_m, Gt(0.0), "m");
+  f.Integer("fgr_iterations", o.fgr_iterations, Ge(1));
+  f.Flag("use_ransac", o.use_ransac);
+  f.Number("ransac_max_correspondence_m", o.ransac_max_correspondence_m, Gt(0.0), "m");
+  f.Integer("ransac_max_iterations", o.ransac_max_iterations, Ge(1));
+  f.Number("ransac_confidence", o.ransac_confidence, OpenClosed(0.0, 1.0));
+  f.Number("ransac_edge_similarity", o.ransac_edge_similarity, Open(0.0, 1.0));
+  f.Integer("yaw_hypotheses", o.yaw_hypotheses, Ge(1));
+  f.Integer("table_yaw_hypotheses", o.table_yaw_hypotheses, Ge(0));
+  f.Number("icp_coarse_correspondence_m", o.icp_coarse_correspondence_m, Gt(0.0), "m");
+  f.Integer("icp_coarse_max_iterations", o.icp_coarse_max_iterations, Ge(1));
+  f.Number("duplicate_translation_m", o.duplicate_translation_m, Gt(0.0), "m");
+  f.Number("duplicate_rotation_rad", o.duplicate_rotation_rad, Gt(0.0), "rad");
+  f.Number("icp_fine_correspondence_m", o.icp_fine_correspondence_m, Gt(0.0), "m");
+  f.Integer("icp_refine_max_iterations", o.icp_refine_max_iterations, Ge(1));
+  f.Number("refine_score_window", o.refine_score_window, Ge(0.0));
+  f.Integer("max_refined_hypotheses", o.max_refined_hypotheses, Ge(1));
+  f.Flag("colored_icp", o.colored_icp);
+  f.Number("colored_icp_lambda_geometric", o.colored_icp_lambda_geometric, Closed(0.0, 1.0));
+  f.Integer("icp_max_iterations", o.icp_max_iterations, Ge(1));
+  f.Number("icp_relative_tolerance", o.icp_relative_tolerance, Gt(0.0));
+  f.Flag("select_by_color", o.select_by_color);
+  f.Number("color_weight", o.color_weight, Ge(0.0));
+  f.Number("score_tie", o.score_tie, Ge(0.0));
+  f.Number("min_fitness", o.min_fitness, Closed(0.0, 1.0));
+  f.Number("max_inlier_rmse_m", o.max_inlier_rmse_m, Gt(0.0), "m");
+  f.Number("min_color_ncc", o.min_color_ncc, Closed(-1.0, 1.0));
+  f.Number("distinct_rotation_rad", o.distinct_rotation_rad, OpenClosed(0.0, M_PI), "rad");
+}
+
+const std::vector<std::string> kFeatureTypes = {"sift", "orb", "akaze", "xfeat"};
+const std::vector<std::string> kMatcherTypes = {"mnn_ratio", "xfeat_mnn", "lighterglue"};
+
+void Visit(Fields& f, perception::FeatureOptions& o) {
+  f.Choice("type", o.type, kFeatureTypes);
+  f.Text("weights_dir", o.weights_dir, "folder of xfeat_backbone_640x640.onnx (type xfeat)");
+  f.Integer("max_features", o.max_features, Ge(1));
+  f.Number("downscale", o.downscale, OpenClosed(0.0, 1.0));
+  f.Integer("context_margin_px", o.context_margin_px, Ge(0), "px");
+  f.Integer("sift_octave_layers", o.sift_octave_layers, Ge(1));
+  f.Number("sift_contrast_threshold", o.sift_contrast_threshold, Gt(0.0));
+  f.Number("sift_edge_threshold", o.sift_edge_threshold, Gt(0.0));
+  f.Number("sift_sigma", o.sift_sigma, Gt(0.0), "px");
+  f.Number("orb_scale_factor", o.orb_scale_factor, Gt(1.0));
+  f.Integer("orb_levels", o.orb_levels, Ge(1));
+  f.Integer("orb_fast_threshold", o.orb_fast_threshold, Ge(1), "grey levels");
+  f.Number("akaze_threshold", o.akaze_threshold, Gt(0.0));
+  f.Integer("akaze_octaves", o.akaze_octaves, Ge(1));
+  f.Integer("akaze_octave_layers", o.akaze_octave_layers, Ge(1));
+  f.Number("xfeat_input_scale", o.xfeat_input_scale, OpenClosed(0.0, 4.0));
+  f.Number("xfeat_detection_threshold", o.xfeat_detection_threshold, ClosedOpen(0.0, 1.0));
+}
+
+void Visit(Fields& f, perception::MatcherOptions& o) {
+  f.Choice("type", o.type, kMatcherTypes);
+  f.Text("weights_dir", o.weights_dir, "folder of lighterglue_L3.onnx (type lighterglue)");
+  f.Number("lighterglue_min_score", o.lighterglue_min_score, ClosedOpen(0.0, 1.0));
+  f.Number("xfeat_mnn_min_cossim", o.xfeat_mnn_min_cossim, ClosedOpen(-1.0, 1.0));
+  f.Number("ratio", o.ratio, OpenClosed(0.0, 1.0));
+  f.Flag("mutual", o.mutual);
+  f.Integer64("brute_force_max_pairs", o.brute_force_max_pairs, Ge(0));
+  f.Integer("flann_trees", o.flann_trees, Ge(1));
+  f.Integer("flann_checks", o.flann_checks, Ge(1));
+  f.Integer("lsh_tables", o.lsh_tables, Ge(1));
+  f.Integer("lsh_key_size", o.lsh_key_size, Closed(1, 32), "bits");
+  f.Integer("lsh_multi_probe_level", o.lsh_multi_probe_level, Ge(0));
+}
+
+void Visit(Fields& f, geometry::RansacOptions& o) {
+  f.Number("inlier_threshold_m", o.inlier_threshold_m, Gt(0.0), "m");
+  f.Number("confidence", o.confidence, Open(0.0, 1.0));
+  f.Integer("max_iterations", o.max_iterations, Ge(1));
+  f.Integer("min_iterations", o.min_iterations, Ge(0));
+  f.Integer("max_refinements", o.max_refinements, Ge(0));
+  f.Integer("min_inliers", o.min_inliers, Ge(3));
+  f.Flag("use_weights", o.use_weights);
+  f.Seed("seed", o.seed);
+}
+
+/// Features + matcher sections shared by stage 2 and stage 3.
+void VisitFeaturesAndMatcher(Fields& f, perception::FeatureOptions& features,
+                             perception::MatcherOptions& matcher) {
+  f.Section(
+      "features", [&] { Visit(f, features); }, [&] { features.Validate(); });
+  f.Section(
+      "matcher", [&] { Visit(f, matcher); },
+      [&] {
+        matcher.Validate();
+        perception::ValidateFeatureMatcherPair(features, matcher);
+      });
+}
+
+void Visit(Fields& f, perception::WristPoseEstimatorOptions& o) {
+  VisitFeaturesAndMatcher(f, o.features, o.matcher);
+  f.Flag("use_ransac", o.use_ransac);
+  f.Flag("use_weights", o.use_weights);
+  f.Section(
+      "ransac", [&] { Visit(f, o.ransac); }, [&] { o.ransac.Validate(); });
+  f.Integer("min_matches", o.min_matches, Ge(3));
+  f.Number("min_depth_m", o.min_depth_m, Gt(0.0), "m");
+  f.Number("max_depth_m", o.max_depth_m, Gt(0.0), "m");
+  f.Number("max_depth_jump_m", o.max_depth_jump_m, Ge(0.0), "m");
+  f.Number("max_depth_jump_fraction", o.max_depth_jump_fraction, Ge(0.0));
+  f.Integer("bottleneck_roi_margin_px", o.bottleneck_roi_margin_px, Ge(0), "px");
+  f.Integer("live_mask_margin_px", o.live_mask_margin_px, Ge(0), "px");
+  f.Integer("live_roi_margin_px", o.live_roi_margin_px, Ge(0), "px");
+  f.Flag("retry_full_frame_on_failure", o.retry_full_frame_on_failure);
+  f.Number("covariance_min_sigma_m", o.covariance_min_sigma_m, Ge(0.0), "m");
+}
+
+void Visit(Fields& f, perception::HomographyEstimatorOptions& o) {
+  VisitFeaturesAndMatcher(f, o.features, o.matcher);
+  f.Integer("min_matches", o.min_matches, Ge(4));
+  f.Integer("min_inliers", o.min_inliers, Ge(4));
+  f.Number("reprojection_threshold_px", o.reprojection_threshold_px, Gt(0.0), "px");
+  f.Number("confidence", o.confidence, Open(0.0, 1.0));
+  f.Integer("max_iterations", o.max_iterations, Ge(1));
+  f.Flag("refine_on_inliers", o.refine_on_inliers);
+  f.Number("min_depth_m", o.min_depth_m, Gt(0.0), "m");
+  f.Number("max_depth_m", o.max_depth_m, Gt(0.0), "m");
+  f.Number("max_depth_jump_m", o.max_depth_jump_m, Ge(0.0), "m");
+  f.Number("max_depth_jump_fraction", o.max_depth_jump_fraction, Ge(0.0));
+  f.Integer("bottleneck_roi_margin_px", o.bottleneck_roi_margin_px, Ge(0), "px");
+  f.Integer("live_mask_margin_px", o.live_mask_margin_px, Ge(0), "px");
+  // Negative = search the whole frame (the struct's documented meaning).
+  f.Integer("live_search_margin_px", o.live_search_margin_px, Any(), "px, < 0 = whole frame");
+  f.Integer("bidirectional_mask_dilation_px", o.bidirectional_mask_dilation_px, Ge(0), "px");
+  f.Number("bidirectional_max_translation_error", o.bidirectional_max_translation_error, Ge(0.0),
+           "normalized");
+  f.Number("bidirectional_max_rotation_rad", o.bidirectional_max_rotation_rad, Ge(0.0), "rad");
+  f.Flag("rho_from_depth", o.rho_from_depth);
+  f.Number("min_translation_ratio_for_normal", o.min_translation_ratio_for_normal, Ge(0.0));
+}
+
+void Visit(Fields& f, servo::ThreeStageServoOptions& o) {
+  f.Number("gain_translation_per_s", o.gain_translation_per_s, Gt(0.0), "1/s");
+  f.Number("gain_rotation_per_s", o.gain_rotation_per_s, Gt(0.0), "1/s");
+  f.Number("max_speed_m_s", o.max_speed_m_s, Gt(0.0), "m/s");
+  f.Number("max_angular_rad_s", o.max_angular_rad_s, Gt(0.0), "rad/s");
+  f.Integer("max_global_failures", o.max_global_failures, Ge(1));
+  f.Integer("max_stage1_reruns", o.max_stage1_reruns, Ge(0));
+  f.Number("prior_reached_m", o.prior_reached_m, Gt(0.0), "m");
+  f.Number("prior_reached_rad", o.prior_reached_rad, Gt(0.0), "rad");
+  f.Integer("stage1_settle_steps", o.stage1_settle_steps, Ge(0), "steps");
+  f.Integer("stage2_min_inliers", o.stage2_min_inliers, Ge(3));
+  f.Integer("stability_window", o.stability_window, Ge(2), "steps");
+  f.Number("stage2_max_spread_m", o.stage2_max_spread_m, Gt(0.0), "m");
+  f.Number("stage2_max_spread_rad", o.stage2_max_spread_rad, Gt(0.0), "rad");
+  f.Section(
+      "ukf", [&] { Visit(f, o.ukf); }, [&] { o.ukf.Validate(); });
+  f.Vector6("prior_std", o.prior_std, Gt(0.0), "[m m m rad rad rad]");
+  f.Number("wrist_covariance_scale", o.wrist_covariance_scale, Gt(0.0));
+  f.Number("wrist_min_std_m", o.wrist_min_std_m, Gt(0.0), "m");
+  f.Number("wrist_min_std_rad", o.wrist_min_std_rad, Gt(0.0), "rad");
+  f.Section(
+      "stage3_entry", [&] { Visit(f, o.stage3_entry); }, [&] { o.stage3_entry.Validate(); });
+  f.Integer("stage3_window", o.stage3_window, Ge(1), "steps");
+  f.Integer("max_consecutive_rejections", o.max_consecutive_rejections, Ge(1));
+  f.Section(
+      "law", [&] { Visit(f, o.law); }, [&] { o.law.Validate(); });
+  f.Integer("converge_window", o.converge_window, Ge(1), "frames");
+  f.Number("stage3_min_inlier_ratio", o.stage3_min_inlier_ratio, Closed(0.0, 1.0));
+  f.Number("stage3_max_rotation_jump_rad", o.stage3_max_rotation_jump_rad, Gt(0.0), "rad");
+  f.Integer("stage3_max_failures", o.stage3_max_failures, Ge(1), "steps");
+  f.Integer("max_wrist_failures", o.max_wrist_failures, Ge(1), "steps");
+  f.Number("global_recheck_period_s", o.global_recheck_period_s, Ge(0.0), "s, 0 = never");
+  f.Number("object_moved_m", o.object_moved_m, Gt(0.0), "m");
+  f.Number("object_moved_rad", o.object_moved_rad, Gt(0.0), "rad");
+  f.Number("timeout_s", o.timeout_s, Gt(0.0), "s");
+  f.Section(
+      "ik", [&] { Visit(f, o.ik, /*with_mode=*/false); }, [&] { o.ik.Validate(); });
+  f.Section(
+      "segmenter", [&] { Visit(f, o.segmenter); }, [&] { o.segmenter.Validate(); });
+  f.Section(
+      "registration", [&] { Visit(f, o.registration); }, [&] { o.registration.Validate(); });
+  f.Section(
+      "wrist", [&] { Visit(f, o.wrist); }, [&] { o.wrist.Validate(); });
+  f.Section(
+      "homography", [&] { Visit(f, o.homography); }, [&] { o.homography.Validate(); });
+}
+
+void Visit(Fields& f, kinematics::IkOptions& o) {
+  f.Number("timeout_s", o.timeout_s, OpenClosed(0.0, 60.0), "s");
+  f.Enum<kinematics::IkBudgetClock>("budget_clock", o.budget_clock,
+                                    {{"wall", kinematics::IkBudgetClock::kWall},
+                                     {"thread_cpu", kinematics::IkBudgetClock::kThreadCpu}});
+  f.Number("position_tolerance_m", o.position_tolerance_m, Open(0.0, 0.1), "m");
+  f.Number("rotation_tolerance_rad", o.rotation_tolerance_rad, Open(0.0, 1.0), "rad");
+  f.Integer("max_restarts", o.max_restarts, Ge(0));
+  f.Seed("seed", o.seed);
+  f.Enum<kinematics::IkMode>(
+      "mode", o.mode, {{"6dof", kinematics::IkMode::k6Dof}, {"4dof", kinematics::IkMode::k4Dof}});
+  f.Number("rotation_weight_m", o.rotation_weight_m, Open(0.0, 10.0), "m/rad");
+  f.Integer("newton_max_iterations", o.newton_max_iterations, Ge(1));
+  f.Integer("seed_newton_max_iterations", o.seed_newton_max_iterations, Ge(1));
+  f.Integer("sqp_max_evaluations", o.sqp_max_evaluations, Ge(0), "0 = no SQP");
+  f.Number("sqp_handoff_error_m", o.sqp_handoff_error_m, Ge(0.0), "m");
+  f.Integer("polish_iterations", o.polish_iterations, Ge(0));
+}
+
+void Visit(Fields& f, planning::TotgOptions& o) {
+  f.Number("max_deviation", o.max_deviation, Ge(0.0), "rad");
+  f.Number("time_step", o.time_step, Gt(0.0), "s");
+  f.Number("sample_period", o.sample_period, Gt(0.0), "s");
+  f.Number("waypoint_tolerance", o.waypoint_tolerance, Ge(0.0), "rad");
+  f.Number("min_blend_radius", o.min_blend_radius, Gt(0.0), "rad");
+  f.Number("arc_step", o.arc_step, OpenClosed(0.0, 1.0));
+  f.Number("acceleration_tolerance", o.acceleration_tolerance, Closed(0.0, 0.1));
+  f.Number("bound_change", o.bound_change, Gt(0.0));
+}
+
+void Visit(Fields& f, planning::PlannerOptions& o) {
+  f.Number("timeout_s", o.timeout_s, OpenClosed(0.0, 60.0), "s");
+  f.Number("check_resolution_rad", o.check_resolution_rad, OpenClosed(0.0, 0.1), "rad");
+  f.Integer("ik_attempts", o.ik_attempts, Closed(1, 100));
+  f.Section(
+      "ik", [&] { Visit(f, o.ik); }, [&] { o.ik.Validate(); });
+  f.Section(
+      "totg", [&] { Visit(f, o.totg); }, [&] { o.totg.Validate(); });
+  f.Number("velocity_scale", o.velocity_scale, OpenClosed(0.0, 1.0));
+  f.Number("acceleration_scale", o.acceleration_scale, OpenClosed(0.0, 1.0));
+  f.Seed("seed", o.seed);
+}
+
+void Visit(Fields& f, coordination::AdaptOptions& o) {
+  f.Number("sample_period_s", o.sample_period_s, OpenClosed(0.0, 1.0), "s");
+  f.Section(
+      "ik", [&] { Visit(f, o.ik); }, [&] { o.ik.Validate(); });
+  f.Number("continuation_tolerance_m", o.continuation_tolerance_m, Open(0.0, 0.01), "m");
+  f.Number("continuation_tolerance_rad", o.continuation_tolerance_rad, Open(0.0, 0.1), "rad");
+  f.Number("branch_step_ratio", o.branch_step_ratio, Ge(1.0));
+  f.Number("max_joint_step_rad", o.max_joint_step_rad, Gt(0.0), "rad");
+  f.Number("linear_step_m", o.linear_step_m, Gt(0.0), "m");
+  f.Number("linear_step_rad", o.linear_step_rad, Gt(0.0), "rad");
+  f.Number("act_velocity_scale", o.act_velocity_scale, OpenClosed(0.0, 1.0));
+  f.Number("at_pose_tolerance_m", o.at_pose_tolerance_m, Ge(0.0), "m");
+  f.Number("at_pose_tolerance_rad", o.at_pose_tolerance_rad, Ge(0.0), "rad");
+  f.Section(
+      "planner", [&] { Visit(f, o.planner); }, [&] { o.planner.Validate(); });
+}
+
+void Visit(Fields& f, TrialOptions& o) {
+  f.Section("trial", [&] {
+    f.Enum<Method>("method", o.method,
+                   {{"odil", Method::kOdil},
+                    {"fgr_icp", Method::kFgrIcp},
+                    {"dinobot", Method::kDinoBot},
+                    {"robotap", Method::kRoboTap}});
+    f.Enum<tasks::Condition>("condition", o.condition,
+                             {{"4dof", tasks::Condition::k4Dof},
+                              {"4dof+", tasks::Condition::k4DofPlus},
+                              {"6dof+", tasks::Condition::k6DofPlus}});
+    f.Seed("seed", o.seed);
+    f.Number("baseline_start_height_m", o.baseline_start_height_m, Ge(0.0), "m");
+  });
+  f.Section(
+      "world", [&] { Visit(f, o.world); }, [&] { o.world.Validate(); });
+  f.Section(
+      "servo",
+      [&] {
+        // The servo steps at the robot's rate (one key, world.control_period_s); set
+        // before the servo's Validate, whose gain bounds depend on it.
+        o.servo.control_period_s = o.world.control_period_s;
+        Visit(f, o.servo);
+      },
+      [&] { o.servo.Validate(); });
+  f.Section(
+      "adapt", [&] { Visit(f, o.adapt); }, [&] { o.adapt.Validate(); });
+}
+
+TrialOptions Load(const config::YamlNode& root) {
+  if (root.raw().IsDefined() && !root.raw().IsNull() && !root.IsMap()) {
+    root.Fail("expected a map with the sections " + Join(TrialConfigSections()));
+  }
+  // Sections first: a misspelt section name explains any error inside it.
+  root.CheckKeys(TrialConfigSections());
+  TrialOptions options = DefaultTrialConfig();
+  Fields fields(Fields::Mode::kLoad, root);
+  Visit(fields, options);
+  return options;
+}
+
+}  // namespace
+
+TrialOptions DefaultTrialConfig() {
+  TrialOptions options;
+  options.seed = 1;
+  return options;
+}
+
+TrialOptions LoadTrialConfig(const std::string& yaml_path) {
+  return Load(config::YamlNode::LoadFile(yaml_path));
+}
+
+TrialOptions ParseTrialConfig(const std::string& yaml_text, const std::string& source) {
+  return Load(config::YamlNode::Parse(yaml_text, source));
+}
+
+std::string DumpTrialConfig(const TrialOptions& options) {
+  TrialOptions copy = options;
+  Fields fields(Fields::Mode::kDump);
+  Visit(fields, copy);
+  return "# odil configuration (docs/config.md). Units and valid ranges are in the comments;\n"
+         "# absent keys take their defaults (`odil config show` prints them all).\n" +
+         fields.yaml();
+}
+
+std::vector<ConfigFieldInfo> ListTrialConfigFields() {
+  TrialOptions options = DefaultTrialConfig();
+  Fields fields(Fields::Mode::kList);
+  Visit(fields, options);
+  return fields.fields();
+}
+
+std::vector<std::string> TrialConfigSections() { return {"trial", "world", "servo", "adapt"}; }
+
+}  // namespace odil::trial

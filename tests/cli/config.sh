@@ -1,0 +1,89 @@
+# The YAML configuration (docs/config.md) as a user meets it: `odil config show` prints every
+# default, a bad key or value is one line naming it (before anything runs), `odil run` writes the
+# config it used beside result.json, and re-running with that file repeats the trial exactly.
+source "$(dirname "$0")/lib.bash"
+
+# --- config show ---------------------------------------------------------------------------------
+"$ODIL" config show > "$WORK/defaults.yaml"
+for section in trial world servo adapt; do
+  grep -q "^$section:" "$WORK/defaults.yaml" || fail "config show has no $section section"
+done
+grep -q "^    gain_per_s: 1  # 1/s, > 0$" "$WORK/defaults.yaml" || fail "servo.law.gain_per_s with unit and range"
+grep -q "^  seed: 1  # >= 0$" "$WORK/defaults.yaml" || fail "trial.seed defaults to 1"
+# Its output is a config file: read back, it prints the same (every key, exact values).
+"$ODIL" config show --config "$WORK/defaults.yaml" > "$WORK/again.yaml"
+cmp -s "$WORK/defaults.yaml" "$WORK/again.yaml" || fail "config show round trip: $(diff "$WORK/defaults.yaml" "$WORK/again.yaml" | head -5)"
+# A partial file: given keys change, the rest keep their defaults.
+printf 'servo:\n  timeout_s: 45\n' > "$WORK/partial.yaml"
+"$ODIL" config show --config "$WORK/partial.yaml" > "$WORK/partial_full.yaml"
+[ "$(diff "$WORK/defaults.yaml" "$WORK/partial_full.yaml" | grep -c '^[<>]')" == 2 ] || fail "one key changed"
+grep -q "^  timeout_s: 45  # s, > 0$" "$WORK/partial_full.yaml" || fail "servo.timeout_s: 45 applied"
+
+# --- bad files: one line naming the file and the dotted key --------------------------------------
+printf 'servo:\n  law:\n    lambda: 1\n' > "$WORK/unknown.yaml"
+expect_fail "$WORK/unknown.yaml: servo.law.lambda (line 3): unknown key 'lambda'" \
+  "$ODIL" config show --config "$WORK/unknown.yaml"
+printf 'servo:\n  law:\n    gain_per_s: -1\n' > "$WORK/range.yaml"
+expect_fail "servo.law.gain_per_s (line 3): -1 is out of range: expected > 0 (1/s)" \
+  "$ODIL" config show --config "$WORK/range.yaml"
+printf 'world:\n  sensor_noise: maybe\n' > "$WORK/type.yaml"
+expect_fail "world.sensor_noise" "$ODIL" config show --config "$WORK/type.yaml"
+printf 'servo:\n  wrist:\n    matcher:\n      type: superglue\n' > "$WORK/choice.yaml"
+expect_fail "'superglue' is not one of: mnn_ratio, xfeat_mnn, lighterglue" \
+  "$ODIL" config show --config "$WORK/choice.yaml"
+expect_fail "$WORK/missing.yaml: cannot open" "$ODIL" config show --config "$WORK/missing.yaml"
+
+# --- demo and run write the config they used ---------------------------------------------------
+DEMO="$WORK/demo"
+"$ODIL" demo --task lift_rack --out "$DEMO" --quiet > "$WORK/demo.log"
+cmp -s "$DEMO/config.yaml" "$WORK/defaults.yaml" || fail "demo wrote its config.yaml"
+# A bad config is refused before the trial runs and leaves no run folder behind.
+expect_fail "servo.law.lambda" "$ODIL" run --demo "$DEMO" --out "$WORK/bad_run" --config "$WORK/unknown.yaml" --quiet
+[ ! -e "$WORK/bad_run" ] || fail "a refused run left a folder"
+
+# DINOBot keeps the runs short (~12 s each) and, using no global registration, is bit-exact
+# between runs: odil and fgr_icp go through Open3D's FGR/RANSAC, whose random engine nothing
+# seeds, and their re-runs differ by ~0.01 mm (docs/config.md).
+R1="$WORK/run1"
+"$ODIL" run --demo "$DEMO" --out "$R1" --method dinobot --seed 2 --quiet > "$WORK/run1.log" \
+  || fail "run 1: $(tail -3 "$WORK/run1.log")"
+[ -s "$R1/config.yaml" ] || fail "run wrote no config.yaml"
+grep -q "^  method: dinobot" "$R1/config.yaml" || fail "config.yaml records the method"
+grep -q "^  seed: 2 " "$R1/config.yaml" || fail "config.yaml records the seed"
+
+# Re-run from RUN/config.yaml alone (no --method, no --seed): the same trial, the same numbers.
+R2="$WORK/run2"
+"$ODIL" run --demo "$DEMO" --out "$R2" --config "$R1/config.yaml" --quiet > "$WORK/run2.log" \
+  || fail "run 2: $(tail -3 "$WORK/run2.log")"
+cmp -s "$R1/config.yaml" "$R2/config.yaml" || fail "the re-run's config differs"
+
+# A changed config takes effect, and an explicit flag overrides the file's trial section.
+sed -e 's/^  sensor_noise: true/  sensor_noise: false/' -e 's/^  seed: 2 /  seed: 7 /' \
+  "$R1/config.yaml" > "$WORK/noiseless.yaml"
+R3="$WORK/run3"
+"$ODIL" run --demo "$DEMO" --out "$R3" --config "$WORK/noiseless.yaml" --seed 2 --quiet > "$WORK/run3.log" \
+  || fail "run 3: $(tail -3 "$WORK/run3.log")"
+grep -q "^  seed: 2 " "$R3/config.yaml" || fail "--seed overrides the config's trial.seed"
+grep -q "^  sensor_noise: false" "$R3/config.yaml" || fail "run 3 used the noiseless config"
+
+python3 - "$R1/result.json" "$R2/result.json" "$R3/result.json" <<'PY'
+import json, sys
+r1, r2, r3 = (json.load(open(p)) for p in sys.argv[1:])
+def numbers(r):
+    # Everything the trial measured in the world; wall and compute times are the machine's.
+    s = dict(r['servo'])
+    s.pop('compute_time')
+    return {k: r[k] for k in ('method', 'condition', 'seed', 'success', 'failure_stage',
+                              'failure_reason', 'placement', 'adaptation', 'execution_s',
+                              'evaluation')} | {'servo': s}
+assert r1['method'] == 'dinobot' and r1['seed'] == 2, (r1['method'], r1['seed'])
+assert r1['servo']['stages'], r1['servo']
+n1, n2, n3 = numbers(r1), numbers(r2), numbers(r3)
+assert n1 == n2, '\n'.join('%s: %s vs %s' % (k, n1[k], n2[k]) for k in n1 if n1[k] != n2[k])
+assert n3['placement'] == n1['placement'], 'same seed, same placement'
+assert n3['servo'] != n1['servo'], 'sensor_noise: false changed nothing'
+print('re-run identical: servo error %.4f mm / %.4f deg, %s' % (
+    r1['servo']['final_error_mm'], r1['servo']['final_error_deg'],
+    'success' if r1['success'] else 'failure (%s)' % r1['failure_stage']))
+PY
+echo ok
