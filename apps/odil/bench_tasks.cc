@@ -291,7 +291,11 @@ Manifest ManifestFromArgs(const BenchTasksArgs& args) {
   for (const std::string& source : tasks) {
     const tasks::TaskSpec task = tasks::LoadTask(source);  // Names a bad task file.
     if (!seen.insert(task.name).second) throw std::runtime_error("--tasks: " + task.name + " given twice");
-    m.tasks.emplace_back(task.name, source);
+    // A task file is recorded by its absolute path: the trial processes, a resume from another
+    // folder and a merge must all find the same file.
+    std::error_code ec;
+    const bool is_file = fs::is_regular_file(source, ec);
+    m.tasks.emplace_back(task.name, is_file ? fs::absolute(source).lexically_normal().string() : source);
   }
   m.conditions = SplitList(args.conditions);
   if (m.conditions.empty()) {
