@@ -315,9 +315,10 @@ TEST(XFeatKabschWeights, LighterGlueScoresAreUsableWeights) {
   EXPECT_LT(dt_e, 1.0e-3);
 }
 
-// A mismatched pair (SIFT descriptors into a learned matcher) is refused: by
-// ValidateFeatureMatcherPair at load time, and if a stage skipped that check, by the matcher at
-// the first estimate, which the stage reports as invalid input rather than a pose.
+// A mismatched pair (SIFT descriptors into a learned matcher) is refused: by the stage's
+// options at construction (ValidateFeatureMatcherPair), and if the extractor and matcher are
+// handed in as objects (which the options cannot see), by the matcher at the first estimate,
+// which the stage reports as invalid input rather than a pose.
 TEST(XFeatMismatchedPair, SiftIntoLearnedMatcherIsRefused) {
   if (!HaveWeights()) GTEST_SKIP() << ModelsDir() << " has no XFeat / LighterGlue weights";
   const Scene scene;
@@ -327,8 +328,15 @@ TEST(XFeatMismatchedPair, SiftIntoLearnedMatcherIsRefused) {
     o.matcher.type = type;
     o.matcher.weights_dir = ModelsDir();
     EXPECT_THROW(ValidateFeatureMatcherPair(o.features, o.matcher), std::invalid_argument);
+    EXPECT_THROW(WristPoseEstimator(scene.bottleneck.frame, scene.bottleneck.mask, o),
+                 std::invalid_argument)
+        << type;
+    const WristPoseEstimatorOptions sift;  // Consistent options; the objects disagree.
     const WristEstimate e =
-        WristPoseEstimator(scene.bottleneck.frame, scene.bottleneck.mask, o).Estimate(live.frame);
+        WristPoseEstimator(scene.bottleneck.frame, scene.bottleneck.mask, sift,
+                           MakeFeatureExtractor(sift.features),
+                           MakeLearnedMatcher(type, ModelsDir()))
+            .Estimate(live.frame);
     EXPECT_EQ(e.status, WristEstimateStatus::kInvalidInput) << type;
     EXPECT_NE(e.message.find("XFeat"), std::string::npos) << e.message;
     EXPECT_TRUE(e.X_CwCwB.isApprox(Pose())) << "a refused estimate is the identity";
