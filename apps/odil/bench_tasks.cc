@@ -807,31 +807,6 @@ Aggregate BuildTables(const fs::path& out, const Manifest& m, const std::vector<
   return a;
 }
 
-report::Table ToReportTable(const BenchTable& t) {
-  report::Table r;
-  for (const BenchColumn& c : t.columns()) r.header.push_back(c.unit.empty() ? c.name : c.name + " (" + c.unit + ")");
-  for (const auto& row : t.rows()) {
-    std::vector<std::string> cells;
-    for (std::size_t i = 0; i < row.size(); ++i) {
-      const BenchValue& v = row[i];
-      if (const auto* s = std::get_if<std::string>(&v)) {
-        cells.push_back(*s);
-      } else if (const auto* n = std::get_if<std::int64_t>(&v)) {
-        cells.push_back(std::to_string(*n));
-      } else if (const auto* d = std::get_if<double>(&v); d && std::isfinite(*d)) {
-        char b[64];
-        std::snprintf(b, sizeof(b), "%.*f", t.columns()[i].precision, *d);
-        cells.push_back(b);
-      } else {
-        cells.push_back("-");
-      }
-    }
-    r.rows.push_back(cells);
-  }
-  r.caption = t.title();
-  return r;
-}
-
 /// report.html: the tables, per task x condition the servo error of every trial per method,
 /// and a link to each trial's own report.
 void WriteIndex(const fs::path& out, const Manifest& m, const Aggregate& a, const std::string& command) {
@@ -839,7 +814,7 @@ void WriteIndex(const fs::path& out, const Manifest& m, const Aggregate& a, cons
   html.AddParagraph("Command: " + command);
   for (const BenchTable& t : a.tables) {
     html.AddHeading(t.title());
-    html.AddTable(ToReportTable(t));
+    html.AddTable(ToHtmlTable(t));
     for (const std::string& note : t.notes()) html.AddParagraph(note);
   }
   for (const auto& [task, source] : m.tasks) {
