@@ -42,8 +42,8 @@ endif()
 set(ODIL_ASSET_DIR "${CMAKE_CURRENT_SOURCE_DIR}/assets")
 
 # Modules in dependency order: each may use only the ones listed before it.
-set(ODIL_MODULES geometry config camera robot kinematics planning perception estimation servo
-                 coordination report demo sim tasks trial)
+set(ODIL_MODULES geometry config camera robot playback kinematics planning perception estimation
+                 servo coordination report demo sim tasks trial)
 foreach(module ${ODIL_MODULES})
   add_subdirectory(src/${module})
 endforeach()

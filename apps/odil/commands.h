@@ -26,6 +26,8 @@ void RegisterBenchTasks(CLI::App& bench);
 void RegisterPoseCommand(CLI::App& app);
 /// `odil config show` (apps/odil/config_command.cc).
 void RegisterConfigCommand(CLI::App& app);
+/// `odil playback` (apps/odil/playback_command.cc).
+void RegisterPlaybackCommand(CLI::App& app);
 
 /// The `--config FILE` option every trial-running command takes (docs/config.md).
 CLI::Option* AddConfigOption(CLI::App& cmd, std::string* path);

@@ -148,6 +148,7 @@ struct RunArgs {
   bool force = false;
   bool quiet = false;
   bool video = false;
+  bool record = false;
 };
 
 void RunRun(const RunArgs& args) {
@@ -162,6 +163,10 @@ void RunRun(const RunArgs& args) {
   if (args.method_given) options.method = trial::MethodFromString(args.method);
   options.keep_frames = args.video;
   config::OutputDir out(args.out, args.force);
+  if (args.record) {
+    options.record_dir = out.Path("recording");
+    options.record_demo_path = std::filesystem::absolute(args.demo).string();
+  }
   InterruptGuard interrupt;
   options.stop = &g_stop;
   progress("run " + task.name + " with " + trial::ToString(options.method) + ", condition " +
@@ -183,6 +188,10 @@ void RunRun(const RunArgs& args) {
                   ? ""
                   : (result.failure_stage + ": " + result.failure_reason).c_str());
   std::printf("  report: %s/report.html\n", args.out.c_str());
+  if (args.record) {
+    std::printf("  recording: %s/recording (odil playback --recording %s/recording)\n",
+                args.out.c_str(), args.out.c_str());
+  }
   std::printf("  servo %s in %.1f s, final error %.2f mm / %.3f deg (true, evaluator)\n",
               result.servo.converged ? "converged" : "did not converge", result.servo.duration_s,
               1e3 * result.servo_error_m, result.servo_error_rad * 180.0 / M_PI);
@@ -224,6 +233,9 @@ void RegisterTaskCommands(CLI::App& app) {
                                           "odil | fgr_icp | dinobot | robotap (default odil)");
     cmd->add_option("--task-file", args->task_file, "Task file (default: the demo's task)");
     cmd->add_flag("--video", args->video, "Also write run.mp4 (both cameras, every step)");
+    cmd->add_flag("--record", args->record,
+                  "Also record the servo's frames, joint states and commands into OUT/recording "
+                  "for `odil playback` (docs/playback.md; ~2 MB per step)");
     cmd->add_flag("--force", args->force, "Replace an existing --out folder");
     cmd->add_flag("--quiet", args->quiet, "No progress lines");
     cmd->callback([args, seed, condition, method] {

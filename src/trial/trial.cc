@@ -1,17 +1,25 @@
 #include "odil/trial/trial.h"
 
+#include <nlohmann/json.hpp>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <memory>
 #include <stdexcept>
 
+#include "odil/config/yaml_node.h"
 #include "odil/kinematics/arm_model.h"
+#include "odil/perception/random_seed.h"
+#include "odil/playback/recording.h"
 #include "odil/servo/dinobot_servo.h"
 #include "odil/servo/global_open_loop_servo.h"
 #include "odil/servo/robotap_servo.h"
 #include "odil/sim/sim_robot.h"
 #include "odil/tasks/demonstrator.h"
+#include "odil/trial/trial_config.h"
 
 namespace odil::trial {
 namespace {
@@ -81,31 +89,33 @@ double Execute(robot::Robot& robot, const coordination::JointTrajectory& traject
   return robot.ReadJointState().stamp_s - t0_s;
 }
 
-std::unique_ptr<servo::VisualServo> MakeServo(Method method, const servo::BottleneckViews& views,
-                                              const kinematics::ArmModel& model,
-                                              const TrialOptions& options) {
-  servo::ThreeStageServoOptions servo_options = options.servo;
-  servo_options.six_dof = options.condition == tasks::Condition::k6DofPlus;
-  switch (method) {
-    case Method::kOdil:
-      return std::make_unique<servo::ThreeStageServo>(views, model, servo_options);
-    case Method::kFgrIcp: {
-      servo::GlobalOpenLoopServoOptions o;
-      o.six_dof = servo_options.six_dof;
-      return std::make_unique<servo::GlobalOpenLoopServo>(views, model, o);
-    }
-    case Method::kDinoBot: {
-      servo::DinoBotServoOptions o;
-      o.six_dof = servo_options.six_dof;
-      return std::make_unique<servo::DinoBotServo>(views, model, o);
-    }
-    case Method::kRoboTap: {
-      servo::RoboTapServoOptions o;
-      o.six_dof = servo_options.six_dof;
-      return std::make_unique<servo::RoboTapServo>(views, model, o);
-    }
-  }
-  throw std::invalid_argument("unknown method");
+nlohmann::json PoseJson(const Pose& X) {
+  const Eigen::Quaterniond& q = X.rotation();
+  return {{"xyz", {X.translation().x(), X.translation().y(), X.translation().z()}},
+          {"quat_xyzw", {q.x(), q.y(), q.z(), q.w()}}};
+}
+
+/// The recording's manifest (what was run, how the servo ended) and the configuration that
+/// `odil playback` rebuilds the controller from.
+void FinishRecording(playback::Recorder& recorder, const tasks::TaskSpec& task,
+                     const TrialOptions& options, const servo::ServoRunResult& servo) {
+  const nlohmann::json source = {{"task", task.name},
+                                 {"method", ToString(options.method)},
+                                 {"condition", tasks::ToString(options.condition)},
+                                 {"seed", options.seed},
+                                 {"demo", options.record_demo_path},
+                                 {"config", "config.yaml"}};
+  nlohmann::json outcome = {{"converged", servo.converged},
+                            {"failure_reason", servo.failure_reason},
+                            {"steps", servo.steps.size()},
+                            {"duration_s", servo.duration_s}};
+  if (servo.X_RBt) outcome["X_RBt"] = PoseJson(*servo.X_RBt);
+  const std::filesystem::path config = recorder.dir() / "config.yaml";
+  std::ofstream out(config);
+  out << DumpTrialConfig(options);
+  out.close();
+  if (!out) throw config::ConfigError(config.string() + ": could not write");
+  recorder.Finish(source, outcome);
 }
 
 }  // namespace
@@ -139,6 +149,33 @@ servo::BottleneckViews ViewsFromDemo(const demo::Demonstration& demo) {
   views.wrist_mask = demo.wrist.mask;
   views.X_ECw = demo.wrist.X_extrinsics;
   return views;
+}
+
+std::unique_ptr<servo::VisualServo> MakeServo(const servo::BottleneckViews& views,
+                                              const kinematics::ArmModel& model,
+                                              const TrialOptions& options) {
+  servo::ThreeStageServoOptions servo_options = options.servo;
+  servo_options.six_dof = options.condition == tasks::Condition::k6DofPlus;
+  switch (options.method) {
+    case Method::kOdil:
+      return std::make_unique<servo::ThreeStageServo>(views, model, servo_options);
+    case Method::kFgrIcp: {
+      servo::GlobalOpenLoopServoOptions o;
+      o.six_dof = servo_options.six_dof;
+      return std::make_unique<servo::GlobalOpenLoopServo>(views, model, o);
+    }
+    case Method::kDinoBot: {
+      servo::DinoBotServoOptions o;
+      o.six_dof = servo_options.six_dof;
+      return std::make_unique<servo::DinoBotServo>(views, model, o);
+    }
+    case Method::kRoboTap: {
+      servo::RoboTapServoOptions o;
+      o.six_dof = servo_options.six_dof;
+      return std::make_unique<servo::RoboTapServo>(views, model, o);
+    }
+  }
+  throw std::invalid_argument("unknown method");
 }
 
 TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& task,
@@ -189,11 +226,26 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
   // --- Servo (controller side: interfaces and the demo only) ------------------------------
   const kinematics::ArmModel model =
       kinematics::ArmModel::FromDescription(world->robot_description(), arm);
-  std::unique_ptr<servo::VisualServo> servo = MakeServo(options.method, ViewsFromDemo(demo),
-                                                        model, options);
+  std::unique_ptr<servo::VisualServo> servo = MakeServo(ViewsFromDemo(demo), model, options);
   sim::SimRobot robot(world.get());
   sim::SimCamera global(world.get(), kGlobalCamera);
   sim::SimCamera wrist(world.get(), kWristCamera);
+  // The controller sees these three; with a recording they are the recording decorators.
+  robot::Robot* servo_robot = &robot;
+  robot::RgbdCamera* servo_global = &global;
+  robot::RgbdCamera* servo_wrist = &wrist;
+  std::unique_ptr<playback::Recorder> recorder;
+  std::unique_ptr<playback::RecordingRobot> recording_robot;
+  std::unique_ptr<playback::RecordingCamera> recording_global, recording_wrist;
+  if (!options.record_dir.empty()) {
+    recorder = std::make_unique<playback::Recorder>(options.record_dir, robot.control_period_s());
+    recording_robot = std::make_unique<playback::RecordingRobot>(robot, recorder.get());
+    recording_global = std::make_unique<playback::RecordingCamera>(global, recorder.get());
+    recording_wrist = std::make_unique<playback::RecordingCamera>(wrist, recorder.get());
+    servo_robot = recording_robot.get();
+    servo_global = recording_global.get();
+    servo_wrist = recording_wrist.get();
+  }
   servo::ServoRunOptions run_options;
   run_options.stop = options.stop;
   servo::Stage last_stage = servo::Stage::kFailed;
@@ -214,7 +266,11 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
                               w != nullptr ? w->rgb.clone() : cv::Mat()});
     }
   };
-  result.servo = servo::RunServo(*servo, robot, global, wrist, run_options);
+  // Open3D's generator feeds FGR's tuple sampling: seeded, a trial repeats bit for bit (and its
+  // recording plays back exactly).
+  perception::SeedLibraryRandomness(options.seed);
+  result.servo = servo::RunServo(*servo, *servo_robot, *servo_global, *servo_wrist, run_options);
+  if (recorder) FinishRecording(*recorder, task, options, result.servo);
   const Pose X_RE_true = world->TcpPoseInRobot(arm);
   result.servo_error_m = geometry::TranslationDistance(X_RE_true, X_RBt_true);
   result.servo_error_rad = geometry::RotationDistance(X_RE_true, X_RBt_true);

@@ -12,12 +12,14 @@
 #include <atomic>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "odil/coordination/adapt.h"
 #include "odil/demo/demonstration.h"
+#include "odil/kinematics/arm_model.h"
 #include "odil/servo/servo_runner.h"
 #include "odil/servo/three_stage_servo.h"
 #include "odil/sim/world.h"
@@ -46,6 +48,12 @@ struct TrialOptions {
   double baseline_start_height_m = 0.10;
   /// Keep every captured frame's RGB (for a video); memory grows by ~1.2 MB per frame.
   bool keep_frames = false;
+  /// If not empty, the servo phase is recorded into this folder (docs/playback.md): every frame
+  /// grabbed, joint state read and command sent, plus config.yaml, for `odil playback`. The
+  /// folder must not exist or be empty.
+  std::string record_dir;
+  /// Where the demo was loaded from, written into the recording's source.
+  std::string record_demo_path;
   const std::atomic<bool>* stop = nullptr;  ///< Set to interrupt (Ctrl-C).
 };
 
@@ -101,5 +109,11 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
 
 /// The servo's view of a demonstration (what ThreeStageServo and the baselines are built from).
 servo::BottleneckViews ViewsFromDemo(const demo::Demonstration& demo);
+
+/// The visual servo of `options.method` as RunTrial builds it (6-DoF control under 6dof+),
+/// for the playback of a recorded trial (`odil playback`).
+std::unique_ptr<servo::VisualServo> MakeServo(const servo::BottleneckViews& views,
+                                              const kinematics::ArmModel& model,
+                                              const TrialOptions& options);
 
 }  // namespace odil::trial

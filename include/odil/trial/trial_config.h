@@ -13,7 +13,8 @@
 // Dump(Load(Dump(x))) == Dump(x)) and to list the keys (tests, docs).
 //
 // Not configuration, so not in the file: TrialOptions::stop (a pointer), keep_frames (the CLI's
-// --video), world.seed (replaced by the trial seed), servo.six_dof (set by the condition),
+// --video), record_dir and record_demo_path (the CLI's --record), world.seed (replaced by the
+// trial seed), servo.six_dof (set by the condition),
 // servo.control_period_s (always world.control_period_s: the servo runs at the robot's rate),
 // servo.ik.mode (ThreeStageServo always tracks the full twist), world.mjcf.cameras and
 // world.mjcf.offscreen_samples (filled by sim::World from the camera models and
