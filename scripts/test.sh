@@ -2,7 +2,9 @@
 # Installs dependencies, builds odil and runs the whole test suite:
 #   1. the full suite (unit + simulation + CLI tests) on an optimised build with -Werror;
 #   2. the unit tests (all but the simulation and CLI ones) again under AddressSanitizer +
-#      UndefinedBehaviorSanitizer.
+#      UndefinedBehaviorSanitizer;
+#   3. the demo loader and task-file parser fuzzers (libFuzzer, clang), 60 s each
+#      (scripts/fuzz.sh, docs/bad-inputs.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
@@ -24,3 +26,7 @@ export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 # Simulation and CLI tests are left out here: Mesa's llvmpipe leaks JIT-compiled code that
 # LeakSanitizer cannot attribute to a library (docs/rendering.md), and they are slow under ASan.
 ctest --test-dir build-asan --output-on-failure -j "$JOBS" --timeout 900 -L unit -LE "sim|cli"
+
+echo "== fuzzers (libFuzzer + ASan + UBSan) =="
+# A clang build of the two fuzz targets only (~3-5 min on 2 cores) and 60 s per target.
+ODIL_FUZZ_SECONDS="${ODIL_FUZZ_SECONDS:-60}" bash scripts/fuzz.sh

@@ -2,12 +2,23 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
+#include <set>
 #include <sstream>
 
 namespace odil::config {
 
 YamlNode YamlNode::LoadFile(const std::string& path) {
+  // A folder opens as an empty stream (every field would then be "missing"), and a device or
+  // FIFO such as /dev/zero or /dev/stdin would never end: only regular files are read.
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) {
+    throw ConfigError(path + ": is a folder, not a YAML file");
+  }
+  if (std::filesystem::exists(path, ec) && !std::filesystem::is_regular_file(path, ec)) {
+    throw ConfigError(path + ": not a regular file (a device, FIFO or socket?)");
+  }
   std::ifstream in(path);
   if (!in) throw ConfigError(path + ": cannot open file (missing or unreadable)");
   std::stringstream buffer;
@@ -69,7 +80,14 @@ std::vector<std::string> YamlNode::Keys() const {
   std::vector<std::string> keys;
   if (!IsDefined()) return keys;
   if (!node_.IsMap()) Fail("expected a map");
-  for (const auto& kv : node_) keys.push_back(kv.first.as<std::string>());
+  for (const auto& kv : node_) {
+    // YAML allows any node as a key ({[a, b]: 1}); no odil file uses one, and as<std::string>
+    // would throw yaml-cpp's own exception, not a ConfigError naming the file.
+    if (!kv.first.IsScalar() && !kv.first.IsNull()) {
+      YamlNode(kv.first, source_, path_).Fail("expected a plain key, got a list or map as a key");
+    }
+    keys.push_back(kv.first.IsNull() ? "null" : kv.first.Scalar());
+  }
   return keys;
 }
 
@@ -141,7 +159,17 @@ void YamlNode::CheckKeys(std::initializer_list<const char*> allowed) const {
 void YamlNode::CheckKeys(const std::vector<std::string>& allowed) const {
   if (!IsDefined()) return;
   if (!node_.IsMap()) Fail("expected a map");
-  for (const std::string& key : Keys()) {
+  const std::vector<std::string> keys = Keys();
+  std::set<std::string> seen;
+  auto entry = node_.begin();
+  for (const std::string& key : keys) {
+    // yaml-cpp keeps both entries of a repeated key and a lookup finds the first, so the second
+    // value would be silently ignored.
+    if (!seen.insert(key).second) {
+      YamlNode(entry->first, source_, path_.empty() ? key : path_ + "." + key)
+          .Fail("key '" + key + "' appears twice in the same map");
+    }
+    ++entry;
     if (std::find(allowed.begin(), allowed.end(), key) == allowed.end()) {
       std::string list;
       for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;

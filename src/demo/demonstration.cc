@@ -43,6 +43,11 @@ constexpr char kTrajectoryFile[] = "trajectory.csv";
 constexpr double kMillimetreUnitsPerM = 1000.0;
 constexpr double kTenthMillimetreUnitsPerM = 10000.0;
 constexpr double kMaxDepthUnits = 65535.0;  // 16-bit PNG.
+// What a depth_units_per_m read from demo.yaml may be: from 1 (units of 1 m, coarser than any
+// depth camera) to 1e6 (1 um, finer than any). Outside, the unit is a typo, and a tiny one such as
+// 1e-300 turned every stored depth into inf and the invalid zeros into NaN (fuzz_demo_loader).
+constexpr double kMinDepthUnitsPerM = 1.0;
+constexpr double kMaxDepthUnitsPerM = 1e6;
 
 // A quaternion read from a file must be unit length up to what a person or another tool typing
 // ~7 significant digits produces; anything further off is a typo, not rounding.
@@ -373,7 +378,11 @@ BottleneckView ReadView(const YamlNode& node, const std::string& slot, const fs:
 
   const YamlNode units_node = node["depth_units_per_m"];
   const double units_per_m = units_node.AsDouble();
-  if (!(units_per_m > 0.0)) units_node.Fail("expected a positive number of depth units per metre");
+  if (!(units_per_m >= kMinDepthUnitsPerM && units_per_m <= kMaxDepthUnitsPerM)) {
+    units_node.Fail("expected a number of depth units per metre within [" +
+                    FormatDouble(kMinDepthUnitsPerM) + ", " + FormatDouble(kMaxDepthUnitsPerM) +
+                    "] (1000: 1 mm units, 10000: 0.1 mm), got " + FormatDouble(units_per_m));
+  }
 
   // image_io names the function, path and problem; the field tells the user which entry of
   // demo.yaml pointed there.

@@ -60,10 +60,17 @@ Pose ReadPose(const YamlNode& node) {
   return robot::PoseFromXyzRpy(xyz, rpy);
 }
 
+// A bound for a message: "0.05", not std::to_string's "0.050000".
+std::string BoundText(double bound) {
+  std::ostringstream os;
+  os << bound;
+  return os.str();
+}
+
 double Positive(const YamlNode& node, const std::string& key, double fallback, double max_value) {
   const double v = node.DoubleOr(key, fallback);
   if (!(v > 0.0 && v <= max_value)) {
-    node[key].Fail("expected a number in (0, " + std::to_string(max_value) + "]");
+    node[key].Fail("expected a number in (0, " + BoundText(max_value) + "]");
   }
   return v;
 }
@@ -72,7 +79,7 @@ double NonNegative(const YamlNode& node, const std::string& key, double fallback
                    double max_value) {
   const double v = node.DoubleOr(key, fallback);
   if (!(v >= 0.0 && v <= max_value)) {
-    node[key].Fail("expected a number in [0, " + std::to_string(max_value) + "]");
+    node[key].Fail("expected a number in [0, " + BoundText(max_value) + "]");
   }
   return v;
 }

@@ -2,6 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
 #include <functional>
 
 namespace odil::config {
@@ -48,6 +52,50 @@ TEST(YamlNode, InvalidYamlAndMissingFile) {
   EXPECT_NE(e.find("bad.yaml: invalid YAML"), std::string::npos) << e;
   const std::string m = ErrorOf([] { (void)YamlNode::LoadFile("/nonexistent/x.yaml"); });
   EXPECT_NE(m.find("/nonexistent/x.yaml: cannot open"), std::string::npos) << m;
+}
+
+// Found by fuzz_task_parser (docs/bad-inputs.md): a list or map used as a key made Keys() throw
+// yaml-cpp's TypedBadConversion instead of a ConfigError naming the file.
+TEST(YamlNode, ListOrMapAsKeyIsAConfigError) {
+  // The last is the fuzzer's input, shortened: a tag "!pose:" turns the map after it into a key.
+  for (const char* text :
+       {"{[a, b]: 1}\n", "? {a: 1}\n: 2\n", "move: {frame: x, !pose: {xyz: [0, 0, 1]}}\n"}) {
+    SCOPED_TRACE(text);
+    const YamlNode root = YamlNode::Parse(text, "k.yaml");
+    const YamlNode map = root.Has("move") ? root["move"] : root;
+    const std::string e = ErrorOf([&] { map.CheckKeys({"frame", "a"}); });
+    EXPECT_NE(e.find("k.yaml"), std::string::npos) << e;
+    EXPECT_NE(e.find("expected a plain key"), std::string::npos) << e;
+    EXPECT_NE(ErrorOf([&] { (void)map.Keys(); }).find("expected a plain key"), std::string::npos);
+  }
+  // A null key is an ordinary unknown key.
+  const std::string e = ErrorOf([] { YamlNode::Parse("? ~\n: 1\n", "k.yaml").CheckKeys({"a"}); });
+  EXPECT_NE(e.find("unknown key 'null'"), std::string::npos) << e;
+}
+
+// yaml-cpp keeps both entries of a repeated key and lookups see only the first: the second value
+// would be ignored without a word.
+TEST(YamlNode, RepeatedKeyIsRefusedWithItsLine) {
+  const YamlNode root = YamlNode::Parse("a: 1\nb: {c: 2, c: 3}\na: 4\n", "d.yaml");
+  const std::string e = ErrorOf([&] { root.CheckKeys({"a", "b"}); });
+  EXPECT_NE(e.find("d.yaml: a (line 3): key 'a' appears twice"), std::string::npos) << e;
+  const std::string nested = ErrorOf([&] { root["b"].CheckKeys({"c"}); });
+  EXPECT_NE(nested.find("b.c (line 2): key 'c' appears twice"), std::string::npos) << nested;
+}
+
+// A folder used to read as an empty file ("name: missing required field"), and a device such as
+// /dev/zero never ends; both are refused by name before reading.
+TEST(YamlNode, LoadFileRefusesFoldersAndDevices) {
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("odil_yaml_node_test_" + std::to_string(getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string folder = ErrorOf([&] { (void)YamlNode::LoadFile(dir.string()); });
+  EXPECT_NE(folder.find(dir.string() + ": is a folder"), std::string::npos) << folder;
+  const std::string device = ErrorOf([] { (void)YamlNode::LoadFile("/dev/zero"); });
+  EXPECT_NE(device.find("/dev/zero: not a regular file"), std::string::npos) << device;
+  std::ofstream(dir / "ok.yaml") << "a: 1\n";
+  EXPECT_EQ(YamlNode::LoadFile((dir / "ok.yaml").string())["a"].AsInt(), 1);
+  std::filesystem::remove_all(dir);
 }
 
 TEST(YamlNode, RejectsNonFinite) {

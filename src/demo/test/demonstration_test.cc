@@ -561,6 +561,26 @@ TEST_F(DemonstrationTest, PlanServoArmDisagrees) {
   ExpectLoadError(dir, {"demo.yaml", "plan.servo_arm", "differs"});
 }
 
+// Found by fuzz_demo_loader (docs/bad-inputs.md): depth_units_per_m: 1e-300 loaded, turning every
+// depth into inf and the invalid zeros into NaN (a demo that then could not be saved again).
+TEST_F(DemonstrationTest, DepthUnitsOutOfRange) {
+  int i = 0;
+  for (const std::string units : {"0", "-1000", "1e-300", "0.5", "1e300", "1e7"}) {
+    SCOPED_TRACE(units);
+    const fs::path dir = SaveGood("units" + std::to_string(i++));
+    ReplaceInFile(dir / "demo.yaml", "depth_units_per_m: 1000\n",
+                  "depth_units_per_m: " + units + "\n");
+    ExpectLoadError(dir, {"demo.yaml", "cameras.global.depth_units_per_m", "within [1, 1000000]"});
+  }
+  // The ends of the range load.
+  for (const std::string units : {"1", "1000000"}) {
+    const fs::path dir = SaveGood("units" + std::to_string(i++));
+    ReplaceInFile(dir / "demo.yaml", "depth_units_per_m: 1000\n",
+                  "depth_units_per_m: " + units + "\n");
+    EXPECT_NO_THROW((void)LoadDemonstration(dir)) << units;
+  }
+}
+
 TEST_F(DemonstrationTest, FileNameOutsideFolder) {
   const fs::path dir = SaveGood();
   ReplaceInFile(dir / "demo.yaml", "rgb: global_rgb.png", "rgb: ../global_rgb.png");
