@@ -32,14 +32,20 @@ task_object: sleeve
 bottleneck: {pose: {xyz: [0.0, 0.0, 0.14], rpy_deg: [180, 0, 90]}}
 script:
   - name: left_pregrasp
-    # 6.5 cm above the mat: with the pregrasp at 10 cm the left forearm met the right wrist's
-    # housing in the adaptation's collision check (odil run, planning_failed).
-    left:  {primitive: stabilize, move: {object: scissors, pose: {xyz: [-0.04, 0.0, 0.065], rpy_deg: [180, 0, -90]}, speed: 0.1, linear: false},
+    # The right arm waits at the bottleneck with its wrist camera housing 7.5 cm towards the
+    # handles, right above the shank: the left hand takes the shank's far end (x = -0.06, the
+    # pads on x in [-0.07, -0.05]) leaning 20 deg about its closing axis, wrist away from the
+    # right arm. Holding the shank's middle upright (x = -0.04, roll 180) put the left wrist
+    # 7-21 mm inside that housing in the demo (MuJoCo lets robot geoms pass through each other;
+    # the planner's collision model refused it); now the closest left-right pair over the demo
+    # is 20 mm apart (left gripper base / right housing, during the right's grasp).
+    left:  {primitive: stabilize, move: {object: scissors, pose: {xyz: [-0.06, 0.0, 0.065], rpy_deg: [200, 0, -90]}, speed: 0.1, linear: false},
             gripper: {opening: 0.034, force: 15}}
     right: {primitive: act}
   - name: left_grasp
-    # Pad tips 9 mm above the mat: 4 mm above the finger loops, on the shank's upper 12 mm.
-    left:  {move: {object: scissors, pose: {xyz: [-0.04, 0.0, 0.034], rpy_deg: [180, 0, -90]}, speed: 0.03}}
+    # Pad tips 9 mm above the mat (the lean lowers a pad's corner by 3 mm): above the finger
+    # loops, on the shank's upper 12 mm.
+    left:  {move: {object: scissors, pose: {xyz: [-0.06, 0.0, 0.034], rpy_deg: [200, 0, -90]}, speed: 0.03}}
   - name: left_close
     settle_s: 0.5
     left:  {gripper: {opening: 0.0, force: 15}}

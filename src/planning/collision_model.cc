@@ -277,6 +277,24 @@ bool CollisionModel::InCollisionFor(Arm moving, const robot::ArmJoints& q_left,
   return impl_->SelfCollision(pair, arm) || impl_->ObstacleCollision(pair, arm);
 }
 
+double CollisionModel::Distance(const std::string& a, const std::string& b,
+                                const robot::ArmJoints& q_left,
+                                const robot::ArmJoints& q_right) const {
+  auto find = [&](const std::string& name) -> const RobotShape& {
+    for (const RobotShape& s : impl_->shapes) {
+      if (s.name == name) return s;
+    }
+    throw std::invalid_argument("CollisionModel::Distance: no robot shape '" + name + "'");
+  };
+  const RobotShape& shape_a = find(a);
+  const RobotShape& shape_b = find(b);
+  impl_->Place(q_left, q_right);
+  fcl::DistanceRequestd request;
+  fcl::DistanceResultd result;
+  const double d = fcl::distance(shape_a.object.get(), shape_b.object.get(), request, result);
+  return std::max(0.0, d);
+}
+
 std::vector<std::string> CollisionModel::RobotShapeNames() const {
   std::vector<std::string> names;
   for (const auto& s : impl_->shapes) names.push_back(s.name);

@@ -68,6 +68,12 @@ class CollisionModel {
   bool InCollisionFor(robot::Arm moving, const robot::ArmJoints& q_left,
                       const robot::ArmJoints& q_right, CollisionPair* pair = nullptr) const;
 
+  /// Distance (m) between robot shapes `a` and `b` (names as in RobotShapeNames) at the
+  /// configuration, between the padded shapes the checks use: the true clearance less about
+  /// twice padding_m. 0 if they overlap. Throws std::invalid_argument for an unknown name.
+  double Distance(const std::string& a, const std::string& b, const robot::ArmJoints& q_left,
+                  const robot::ArmJoints& q_right) const;
+
   /// Names of the robot shapes, for tests ("left/link3", "right/finger_a", "torso", ...).
   std::vector<std::string> RobotShapeNames() const;
   /// Number of self-collision pairs disabled at construction.

@@ -5,6 +5,7 @@
 #include <random>
 
 #include "odil/kinematics/ik.h"
+#include "odil/planning/motion_planner.h"
 
 namespace odil::planning {
 namespace {
@@ -105,6 +106,81 @@ TEST_F(CollisionModelTest, AllowedGripperContact) {
   model_.RemoveObstacle("part");
   EXPECT_THROW(model_.SetBox({"bad", geometry::Pose(), Eigen::Vector3d(0, 1, 1)}),
                std::invalid_argument);
+}
+
+// A configuration of uncover_scissor's demo (task file before the fix): the right arm at the
+// bottleneck, the left at its first stabilize key pose. MuJoCo's own collider, with the two
+// geoms' collision enabled and a margin (a probe, see docs/tasks.md), measured these distances
+// between the simulated geoms; the unpadded model must agree, so its shapes and link frames are
+// the simulation's (both are built from the robot description).
+const ArmJoints kScissorLeft = (ArmJoints() << 0.8312, 0.2703, -0.2701, 0.3652, 1.9348, 0.3590,
+                                -1.6587).finished();
+const ArmJoints kScissorRight = (ArmJoints() << -0.0673, 0.1394, -0.1648, 0.5337, -1.6574,
+                                 0.5810, -1.4765).finished();
+// MuJoCo and FCL agreed to 0.1 mm (the joint values above are rounded to 1e-4 rad, which moves
+// the wrist by up to ~0.1 mm); 0.5 mm is the tolerance.
+constexpr double kMujocoAgreementM = 0.0005;
+
+TEST_F(CollisionModelTest, DistancesAgreeWithTheSimulatedGeoms) {
+  CollisionModelOptions unpadded;
+  unpadded.padding_m = 0.0;
+  const CollisionModel model(description_, unpadded);
+  struct Measured {
+    const char* a;
+    const char* b;
+    double mujoco_m;
+  };
+  for (const Measured& m : {Measured{"left/link5", "right/wrist_housing", 0.0014},
+                            Measured{"left/link5", "right/link6", 0.0658},
+                            Measured{"left/link4", "right/wrist_housing", 0.0609},
+                            Measured{"left/link6", "right/link7", 0.0609}}) {
+    EXPECT_NEAR(model.Distance(m.a, m.b, kScissorLeft, kScissorRight), m.mujoco_m,
+                kMujocoAgreementM)
+        << m.a << " / " << m.b;
+  }
+  // The wrist (link 6) was inside the housing in MuJoCo (7 mm deep): overlap, distance 0.
+  EXPECT_EQ(model.Distance("left/link6", "right/wrist_housing", kScissorLeft, kScissorRight), 0.0);
+  // Padding shrinks a capsule-capsule distance by exactly twice padding_m.
+  const double padding = CollisionModelOptions().padding_m;
+  EXPECT_NEAR(model_.Distance("left/link5", "right/link6", kScissorLeft, kScissorRight),
+              model.Distance("left/link5", "right/link6", kScissorLeft, kScissorRight) -
+                  2.0 * padding,
+              1e-9);
+  EXPECT_THROW(model.Distance("left/link9", "right/link6", kScissorLeft, kScissorRight),
+               std::invalid_argument);
+}
+
+// uncover_scissor's left stabilize key poses (assets/tasks/uncover_scissor.yaml, scissors at
+// (0.40, 0.06) turned -90 deg, the key poses in their frame) with the right arm at the
+// bottleneck: the pregrasp and grasp the task file holds now are reachable by a collision-free
+// plan from home, clear of the right wrist by more than the padding; the pregrasp it held
+// before (the shank's middle, upright) put the left wrist into the right's camera housing.
+TEST_F(CollisionModelTest, ScissorStabilizePosesClearTheRightWrist) {
+  model_.AddTable({0.45, 0.0}, {0.8, 1.2});
+  const MotionPlanner planner(&model_);
+  const geometry::Pose X_RS(
+      Eigen::Matrix3d(Eigen::AngleAxisd(-M_PI / 2, Eigen::Vector3d::UnitZ())),
+      Eigen::Vector3d(0.40, 0.06, 0.003));
+  auto key_pose = [&](double x, double z, double roll_deg) {
+    const Eigen::Matrix3d R = Eigen::AngleAxisd(-M_PI / 2, Eigen::Vector3d::UnitZ()) *
+                              Eigen::AngleAxisd(roll_deg * M_PI / 180.0, Eigen::Vector3d::UnitX())
+                                  .toRotationMatrix();
+    return X_RS * geometry::Pose(R, Eigen::Vector3d(x, 0.0, z));
+  };
+  ArmJoints q_left = Home(Arm::kLeft);
+  for (const double z : {0.065, 0.034}) {
+    const PlanResult plan =
+        planner.PlanToPose(Arm::kLeft, q_left, key_pose(-0.06, z, 200.0), kScissorRight, {});
+    ASSERT_TRUE(plan.ok()) << "z " << z << ": " << plan.message;
+    q_left = plan.waypoints.back();
+    for (const char* left : {"left/link5", "left/link6", "left/link7", "left/gripper_base"}) {
+      EXPECT_GT(model_.Distance(left, "right/wrist_housing", q_left, kScissorRight), 0.0)
+          << left << " at z " << z;
+    }
+  }
+  const PlanResult before = planner.PlanToPose(Arm::kLeft, Home(Arm::kLeft),
+                                               key_pose(-0.04, 0.065, 180.0), kScissorRight, {});
+  EXPECT_FALSE(before.ok());
 }
 
 }  // namespace
