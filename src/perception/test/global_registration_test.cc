@@ -1,5 +1,5 @@
 // GlobalRegistration (PPCR of the task object, Stage One) on analytically rendered RGB-D frames
-// with known motion, and Eq. (2) on known frames.
+// (synthetic_scene.h) with known motion, and Eq. (2) on known frames.
 
 #include "odil/perception/global_registration.h"
 
@@ -7,11 +7,9 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
-#include <array>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
-#include <limits>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 #include <random>
@@ -23,194 +21,21 @@
 #include "odil/camera/intrinsics.h"
 #include "odil/geometry/pose.h"
 #include "odil/geometry/so3.h"
+#include "synthetic_scene.h"
 
 namespace odil::perception {
 namespace {
 
 using geometry::Pose;
+using namespace test;  // NOLINT(build/namespaces): the synthetic scene of synthetic_scene.h.
 
-// --- A small ray caster: boxes standing on the plane z_W = 0 (the same code is in
-// segmenter_test.cc; each test file stays self-contained). ---
-
-struct SynthBox {
-  Pose X_WB;                               // Box centre frame in the world W.
-  Eigen::Vector3d half{0.06, 0.04, 0.03};  // Half extents (m).
-  std::array<cv::Vec3b, 6> faces;          // RGB of the +x, -x, +y, -y, +z, -z faces.
-  std::uint32_t texture = 1;               // Seed of the faces' texture; 0 = plain colour.
-};
-
-struct SynthScene {
-  Pose X_WC;  // Camera (OpenCV optical frame) in W.
-  camera::Intrinsics K;
-  std::vector<SynthBox> boxes;
-  double depth_sigma_m = 0.0005;  // White depth noise, seeded.
-  bool table = true;
-};
-
-camera::Intrinsics TestIntrinsics() {
-  camera::Intrinsics K;
-  K.width = 640;
-  K.height = 480;
-  K.fx = K.fy = 600.0;
-  K.cx = 319.5;
-  K.cy = 239.5;
-  return K;
-}
-
-// Camera at `eye` looking at `target`, W's z up; OpenCV axes (x right, y down, z forward).
-Pose LookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target) {
-  const Eigen::Vector3d z = (target - eye).normalized();
-  const Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ()).normalized();
-  const Eigen::Vector3d y = z.cross(x);
-  Eigen::Matrix3d R;
-  R << x, y, z;
-  return Pose(R, eye);
-}
-
-// A face's texture: 1.5 cm cells whose brightness (40-100 % of the face colour) is a hash of
-// the cell and the seed, so that no face looks like itself turned by 180° (a regular checker
-// would). Seed 0: the plain face colour.
-cv::Vec3b FaceColor(const cv::Vec3b& base, const Eigen::Vector3d& p_B, int face,
-                    std::uint32_t seed) {
-  if (seed == 0) return base;
-  const int axis_a = face / 2 == 0 ? 1 : 0;
-  const int axis_b = face / 2 == 2 ? 1 : 2;
-  constexpr double kCell = 0.015;
-  const auto ia =
-      static_cast<std::uint32_t>(static_cast<int>(std::floor(p_B[axis_a] / kCell)) + 64);
-  const auto ib =
-      static_cast<std::uint32_t>(static_cast<int>(std::floor(p_B[axis_b] / kCell)) + 64);
-  std::uint32_t h = ia * 73856093u ^ ib * 19349663u ^ static_cast<std::uint32_t>(face) * 83492791u ^
-                    seed * 2654435761u;
-  h ^= h >> 13;
-  h *= 0x5bd1e995u;
-  h ^= h >> 15;
-  const double gain = 0.4 + 0.6 * static_cast<double>(h % 1000u) / 999.0;
-  return cv::Vec3b(static_cast<uchar>(base[0] * gain), static_cast<uchar>(base[1] * gain),
-                   static_cast<uchar>(base[2] * gain));
-}
-
-// Renders the scene; labels (CV_32SC1) holds the box index per pixel, -1 for table/nothing.
-camera::RgbdFrame Render(const SynthScene& scene, cv::Mat* labels, std::uint64_t seed = 1) {
-  const camera::Intrinsics& K = scene.K;
-  camera::RgbdFrame frame = camera::MakeFrame(K);
-  if (labels != nullptr) *labels = cv::Mat(K.height, K.width, CV_32SC1, cv::Scalar(-1));
-  const Pose X_CW = scene.X_WC.inverse();
-  std::vector<Pose> X_BC;
-  for (const SynthBox& b : scene.boxes) X_BC.push_back(b.X_WB.inverse() * scene.X_WC);
-  const Eigen::Vector3d n_C = X_CW.rotation_matrix().col(2);  // W's z in C.
-  const double plane_offset = scene.X_WC.translation().z();   // Height of the camera.
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<float> noise(0.0f, static_cast<float>(scene.depth_sigma_m));
-  for (int v = 0; v < K.height; ++v) {
-    for (int u = 0; u < K.width; ++u) {
-      const Eigen::Vector3d d((u - K.cx) / K.fx, (v - K.cy) / K.fy, 1.0);  // z = 1: t = depth
-      double best_t = std::numeric_limits<double>::infinity();
-      cv::Vec3b color(0, 0, 0);
-      int label = -1;
-      if (scene.table) {
-        const double nd = n_C.dot(d);
-        if (nd < -1e-9) {
-          const double t = plane_offset / -nd;
-          const Eigen::Vector3d p_W = scene.X_WC * (t * d);
-          best_t = t;
-          // Wood-ish table with faint stripes.
-          const uchar stripe = static_cast<uchar>(10.0 * std::sin(p_W.x() * 150.0));
-          color = cv::Vec3b(150 + stripe, 110 + stripe, 70);
-        }
-      }
-      for (std::size_t i = 0; i < scene.boxes.size(); ++i) {
-        const Eigen::Vector3d o = X_BC[i].translation();
-        const Eigen::Vector3d dir = X_BC[i].rotation_matrix() * d;
-        const Eigen::Vector3d& h = scene.boxes[i].half;
-        double t_near = -std::numeric_limits<double>::infinity();
-        double t_far = std::numeric_limits<double>::infinity();
-        int face = -1;
-        for (int a = 0; a < 3; ++a) {
-          if (std::abs(dir[a]) < 1e-12) {
-            if (std::abs(o[a]) > h[a]) t_near = std::numeric_limits<double>::infinity();
-            continue;
-          }
-          double t1 = (-h[a] - o[a]) / dir[a], t2 = (h[a] - o[a]) / dir[a];
-          int f1 = 2 * a + 1, f2 = 2 * a;  // Entering through -a or +a.
-          if (t1 > t2) {
-            std::swap(t1, t2);
-            std::swap(f1, f2);
-          }
-          if (t1 > t_near) {
-            t_near = t1;
-            face = f1;
-          }
-          t_far = std::min(t_far, t2);
-        }
-        if (t_near <= t_far && t_near > 0.0 && t_near < best_t) {
-          best_t = t_near;
-          color = FaceColor(scene.boxes[i].faces[static_cast<std::size_t>(face)], o + t_near * dir,
-                            face, scene.boxes[i].texture);
-          label = static_cast<int>(i);
-        }
-      }
-      if (std::isfinite(best_t)) {
-        frame.depth_m.at<float>(v, u) = static_cast<float>(best_t) + noise(rng);
-        frame.rgb.at<cv::Vec3b>(v, u) = color;
-        if (labels != nullptr) labels->at<int>(v, u) = label;
-      }
-    }
-  }
-  return frame;
-}
-
-// A box with a different colour on every face, so that its 180° turn is visible in colour.
-SynthBox TaskBox(double x, double y, double yaw) {
-  SynthBox b;
-  b.half = Eigen::Vector3d(0.07, 0.05, 0.04);  // The sim's textured box: 14 x 10 x 8 cm.
-  b.X_WB = Pose(geometry::RotZ(yaw), Eigen::Vector3d(x, y, b.half.z()));
-  b.faces = {cv::Vec3b(220, 40, 40),  cv::Vec3b(40, 200, 60),  cv::Vec3b(50, 60, 220),
-             cv::Vec3b(230, 210, 40), cv::Vec3b(200, 60, 200), cv::Vec3b(40, 200, 210)};
-  return b;
-}
-
-// The global camera's view: 0.93 m away, 36° down.
-Pose ObliqueView() { return LookAt(Eigen::Vector3d(0.75, 0.0, 0.55), Eigen::Vector3d::Zero()); }
 // Almost straight down from 0.8 m: only the box's top face is seen, a rectangle that fits itself
 // turned by 180° as well as unturned.
 Pose TopView() { return LookAt(Eigen::Vector3d(0.02, 0.0, 0.8), Eigen::Vector3d::Zero()); }
 
-SynthScene BaseScene(const Pose& X_WC = ObliqueView()) {
-  SynthScene s;
-  s.K = TestIntrinsics();
-  s.X_WC = X_WC;
-  return s;
-}
-
-struct Rendered {
-  camera::RgbdFrame frame;
-  cv::Mat mask;  // The task box (index 0).
-  Pose X_CO;     // Box centre frame in the camera.
-};
-
-Rendered RenderBox(const SynthBox& box, std::uint64_t seed, const Pose& X_WC = ObliqueView()) {
-  SynthScene s = BaseScene(X_WC);
-  s.boxes = {box};
-  Rendered r;
-  cv::Mat labels;
-  r.frame = Render(s, &labels, seed);
-  r.mask = labels == 0;
-  r.X_CO = s.X_WC.inverse() * box.X_WB;
-  return r;
-}
-
-// Error of the estimated live object pose dX_CgO X_CgO_demo against the true one: the error at
-// the object, which is what Eq. (2) passes on to the bottleneck (dX_CgO's own translation mixes
-// in the rotation error times the ~1 m lever arm from the camera).
-struct ObjectError {
-  double translation_m;
-  double rotation_rad;
-};
-ObjectError ErrorAtObject(const Pose& dX_CgO, const Rendered& demo, const Rendered& live) {
-  const Pose estimate = dX_CgO * demo.X_CO;
-  return {geometry::TranslationDistance(estimate, live.X_CO),
-          geometry::RotationDistance(estimate, live.X_CO)};
+// The task box alone (index 0) from X_WC.
+View RenderBox(const SynthBox& box, std::uint64_t seed, const Pose& X_WC = ObliqueView()) {
+  return RenderView({box}, 0, seed, X_WC);
 }
 
 // The hypotheses, for failure messages.
@@ -234,7 +59,7 @@ constexpr double kRotationTolerance = 2.0 * M_PI / 180.0;
 class GlobalRegistrationTest : public ::testing::Test {
  protected:
   void SetUp() override { demo_ = RenderBox(TaskBox(0.0, 0.0, 0.3), 1); }
-  Rendered demo_;
+  View demo_;
 };
 
 TEST_F(GlobalRegistrationTest, RecoversKnownMotions) {
@@ -245,7 +70,7 @@ TEST_F(GlobalRegistrationTest, RecoversKnownMotions) {
   const Motion motions[] = {{0.05, -0.03, 40.0}, {-0.08, 0.06, -60.0}, {0.12, 0.0, 10.0}};
   std::uint64_t seed = 10;
   for (const Motion& m : motions) {
-    const Rendered live = RenderBox(TaskBox(m.dx, m.dy, 0.3 + m.dyaw * M_PI / 180.0), ++seed);
+    const View live = RenderBox(TaskBox(m.dx, m.dy, 0.3 + m.dyaw * M_PI / 180.0), ++seed);
     const RegistrationResult r = reg.Register(live.frame, live.mask);
     ASSERT_TRUE(r.ok()) << ToString(r.status) << ": " << r.message << " (seed " << seed << ")";
     const ObjectError e = ErrorAtObject(r.dX_CgO, demo_, live);
@@ -265,8 +90,8 @@ TEST_F(GlobalRegistrationTest, RecoversKnownMotions) {
 TEST(GlobalRegistration, ColourBreaksTheTieOfASymmetricView) {
   // Seen from above, the box's top face fits itself turned by 180° as well as unturned: the
   // geometry ties, only the texture tells them apart.
-  const Rendered demo = RenderBox(TaskBox(0.0, 0.0, 0.3), 1, TopView());
-  const Rendered live = RenderBox(TaskBox(0.03, -0.02, 0.3 + M_PI), 2, TopView());
+  const View demo = RenderBox(TaskBox(0.0, 0.0, 0.3), 1, TopView());
+  const View live = RenderBox(TaskBox(0.03, -0.02, 0.3 + M_PI), 2, TopView());
   const Pose truth = live.X_CO * demo.X_CO.inverse();
 
   // A single face leaves the in-plane pose to its edges (point-to-plane has no grip on a plane
@@ -336,7 +161,7 @@ TEST_F(GlobalRegistrationTest, RefusesAWrongObject) {
   SynthBox bar = TaskBox(0.0, 0.05, 1.0);
   bar.half = Eigen::Vector3d(0.15, 0.015, 0.015);
   bar.X_WB = Pose(geometry::RotZ(1.0), Eigen::Vector3d(0.0, 0.05, bar.half.z()));
-  const Rendered live = RenderBox(bar, 31);
+  const View live = RenderBox(bar, 31);
   const RegistrationResult r = reg.Register(live.frame, live.mask);
   std::printf("box registered onto a bar: %s, fitness %.3f, RMSE %.2f mm\n", ToString(r.status),
               r.fitness, r.inlier_rmse_m * 1e3);
@@ -354,7 +179,7 @@ TEST_F(GlobalRegistrationTest, RefusesTheSameShapeWithAnotherTexture) {
   SynthBox other = TaskBox(0.05, 0.02, 0.3 + 0.4);
   other.texture = 77;  // Another print: other cells, and the face colours swapped around.
   std::rotate(other.faces.begin(), other.faces.begin() + 2, other.faces.end());
-  const Rendered live = RenderBox(other, 35);
+  const View live = RenderBox(other, 35);
   const RegistrationResult r = reg.Register(live.frame, live.mask);
   std::printf("box registered onto a box of another print: %s, fitness %.3f, NCC %.2f\n",
               ToString(r.status), r.fitness, r.color_ncc);
@@ -366,11 +191,11 @@ TEST(GlobalRegistration, PlainObjectSkipsTheColourGate) {
   SynthBox plain = TaskBox(0.0, 0.0, 0.3);
   plain.texture = 0;
   plain.faces.fill(cv::Vec3b(180, 60, 60));
-  const Rendered demo = RenderBox(plain, 1);
+  const View demo = RenderBox(plain, 1);
   const GlobalRegistration reg(demo.frame, demo.mask);
   EXPECT_FALSE(reg.demo_textured());
   plain.X_WB = Pose(geometry::RotZ(0.3 + 0.35), Eigen::Vector3d(0.06, -0.04, plain.half.z()));
-  const Rendered live = RenderBox(plain, 2);
+  const View live = RenderBox(plain, 2);
   const RegistrationResult r = reg.Register(live.frame, live.mask);
   ASSERT_TRUE(r.ok()) << ToString(r.status) << ": " << r.message;
   EXPECT_EQ(r.color_ncc, 0.0);  // No texture to correlate.
@@ -381,7 +206,7 @@ TEST(GlobalRegistration, PlainObjectSkipsTheColourGate) {
 
 TEST_F(GlobalRegistrationTest, BadInputIsAStatus) {
   const GlobalRegistration reg(demo_.frame, demo_.mask);
-  const Rendered live = RenderBox(TaskBox(0.05, 0.0, 0.5), 41);
+  const View live = RenderBox(TaskBox(0.05, 0.0, 0.5), 41);
 
   const cv::Mat empty = cv::Mat::zeros(live.mask.size(), CV_8UC1);
   EXPECT_EQ(reg.Register(live.frame, empty).status, RegistrationStatus::kEmptyMask);

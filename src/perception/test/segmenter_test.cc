@@ -1,163 +1,32 @@
-// Segmenters on analytically rendered RGB-D frames: boxes on a table plane, seen from above.
+// Segmenters on analytically rendered RGB-D frames (synthetic_scene.h): boxes on a table plane,
+// seen from above.
 
 #include "odil/perception/segmenter.h"
 
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
-#include <array>
-#include <cmath>
 #include <cstdio>
-#include <limits>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
-#include <random>
 #include <stdexcept>
-#include <vector>
+#include <string>
 
 #include "odil/geometry/pose.h"
+#include "synthetic_scene.h"
 
 namespace odil::perception {
 namespace {
 
 using geometry::Pose;
+using namespace test;  // NOLINT(build/namespaces): the synthetic scene of synthetic_scene.h.
 
-// --- A small ray caster: boxes standing on the plane z_W = 0 (the same code is in
-// global_registration_test.cc; each test file stays self-contained). ---
-
-struct SynthBox {
-  Pose X_WB;                               // Box centre frame in the world W.
-  Eigen::Vector3d half{0.06, 0.04, 0.03};  // Half extents (m).
-  std::array<cv::Vec3b, 6> faces;          // RGB of the +x, -x, +y, -y, +z, -z faces.
-};
-
-struct SynthScene {
-  Pose X_WC;  // Camera (OpenCV optical frame) in W.
-  camera::Intrinsics K;
-  std::vector<SynthBox> boxes;
-  double depth_sigma_m = 0.0005;  // White depth noise, seeded.
-  bool table = true;
-};
-
-camera::Intrinsics TestIntrinsics() {
-  camera::Intrinsics K;
-  K.width = 640;
-  K.height = 480;
-  K.fx = K.fy = 600.0;
-  K.cx = 319.5;
-  K.cy = 239.5;
-  return K;
-}
-
-// Camera at `eye` looking at `target`, W's z up; OpenCV axes (x right, y down, z forward).
-Pose LookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target) {
-  const Eigen::Vector3d z = (target - eye).normalized();
-  const Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ()).normalized();
-  const Eigen::Vector3d y = z.cross(x);
-  Eigen::Matrix3d R;
-  R << x, y, z;
-  return Pose(R, eye);
-}
-
-// A face's texture: 1.5 cm checker cells alternating the face colour and a darker shade.
-cv::Vec3b FaceColor(const cv::Vec3b& base, const Eigen::Vector3d& p_B, int face) {
-  const int axis_a = face / 2 == 0 ? 1 : 0;
-  const int axis_b = face / 2 == 2 ? 1 : 2;
-  constexpr double kCell = 0.015;
-  const int parity =
-      static_cast<int>(std::floor(p_B[axis_a] / kCell) + std::floor(p_B[axis_b] / kCell)) & 1;
-  const double gain = parity ? 1.0 : 0.6;
-  return cv::Vec3b(static_cast<uchar>(base[0] * gain), static_cast<uchar>(base[1] * gain),
-                   static_cast<uchar>(base[2] * gain));
-}
-
-// Renders the scene; labels (CV_32SC1) holds the box index per pixel, -1 for table/nothing.
-camera::RgbdFrame Render(const SynthScene& scene, cv::Mat* labels, std::uint64_t seed = 1) {
-  const camera::Intrinsics& K = scene.K;
-  camera::RgbdFrame frame = camera::MakeFrame(K);
-  if (labels != nullptr) *labels = cv::Mat(K.height, K.width, CV_32SC1, cv::Scalar(-1));
-  const Pose X_CW = scene.X_WC.inverse();
-  std::vector<Pose> X_BC;
-  for (const SynthBox& b : scene.boxes) X_BC.push_back(b.X_WB.inverse() * scene.X_WC);
-  const Eigen::Vector3d n_C = X_CW.rotation_matrix().col(2);  // W's z in C.
-  const double plane_offset = scene.X_WC.translation().z();   // Height of the camera.
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<float> noise(0.0f, static_cast<float>(scene.depth_sigma_m));
-  for (int v = 0; v < K.height; ++v) {
-    for (int u = 0; u < K.width; ++u) {
-      const Eigen::Vector3d d((u - K.cx) / K.fx, (v - K.cy) / K.fy, 1.0);  // z = 1: t = depth
-      double best_t = std::numeric_limits<double>::infinity();
-      cv::Vec3b color(0, 0, 0);
-      int label = -1;
-      if (scene.table) {
-        const double nd = n_C.dot(d);
-        if (nd < -1e-9) {
-          const double t = plane_offset / -nd;
-          const Eigen::Vector3d p_W = scene.X_WC * (t * d);
-          best_t = t;
-          // Wood-ish table with faint stripes.
-          const uchar stripe = static_cast<uchar>(10.0 * std::sin(p_W.x() * 150.0));
-          color = cv::Vec3b(150 + stripe, 110 + stripe, 70);
-        }
-      }
-      for (std::size_t i = 0; i < scene.boxes.size(); ++i) {
-        const Eigen::Vector3d o = X_BC[i].translation();
-        const Eigen::Vector3d dir = X_BC[i].rotation_matrix() * d;
-        const Eigen::Vector3d& h = scene.boxes[i].half;
-        double t_near = -std::numeric_limits<double>::infinity();
-        double t_far = std::numeric_limits<double>::infinity();
-        int face = -1;
-        for (int a = 0; a < 3; ++a) {
-          if (std::abs(dir[a]) < 1e-12) {
-            if (std::abs(o[a]) > h[a]) t_near = std::numeric_limits<double>::infinity();
-            continue;
-          }
-          double t1 = (-h[a] - o[a]) / dir[a], t2 = (h[a] - o[a]) / dir[a];
-          int f1 = 2 * a + 1, f2 = 2 * a;  // Entering through -a or +a.
-          if (t1 > t2) {
-            std::swap(t1, t2);
-            std::swap(f1, f2);
-          }
-          if (t1 > t_near) {
-            t_near = t1;
-            face = f1;
-          }
-          t_far = std::min(t_far, t2);
-        }
-        if (t_near <= t_far && t_near > 0.0 && t_near < best_t) {
-          best_t = t_near;
-          color = FaceColor(scene.boxes[i].faces[static_cast<std::size_t>(face)], o + t_near * dir,
-                            face);
-          label = static_cast<int>(i);
-        }
-      }
-      if (std::isfinite(best_t)) {
-        frame.depth_m.at<float>(v, u) = static_cast<float>(best_t) + noise(rng);
-        frame.rgb.at<cv::Vec3b>(v, u) = color;
-        if (labels != nullptr) labels->at<int>(v, u) = label;
-      }
-    }
-  }
-  return frame;
-}
-
-cv::Mat LabelMask(const cv::Mat& labels, int index) {
-  cv::Mat m = labels == index;
-  return m;
-}
-
-double IoU(const cv::Mat& a, const cv::Mat& b) {
-  cv::Mat inter, uni;
-  cv::bitwise_and(a > 0, b > 0, inter);
-  cv::bitwise_or(a > 0, b > 0, uni);
-  const int n = cv::countNonZero(uni);
-  return n == 0 ? 0.0 : static_cast<double>(cv::countNonZero(inter)) / n;
-}
-
+// A box of colour `c` standing on the table at (x, y), turned by `yaw`, with the checker texture.
 SynthBox ColoredBox(const cv::Vec3b& c, const Eigen::Vector3d& half, double x, double y,
                     double yaw) {
   SynthBox b;
   b.half = half;
+  b.pattern = FaceTexture::kChecker;
   b.X_WB = Pose(Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ())),
                 Eigen::Vector3d(x, y, half.z()));
   for (std::size_t f = 0; f < 6; ++f) {
@@ -172,13 +41,6 @@ SynthBox ColoredBox(const cv::Vec3b& c, const Eigen::Vector3d& half, double x, d
 const Eigen::Vector3d kTaskHalf(0.06, 0.04, 0.03);
 const cv::Vec3b kTaskColor(200, 40, 50);   // Red box: the task object.
 const cv::Vec3b kOtherColor(40, 160, 60);  // Green box of the same size: a colour distractor.
-
-SynthScene BaseScene() {
-  SynthScene s;
-  s.K = TestIntrinsics();
-  s.X_WC = LookAt(Eigen::Vector3d(0.75, 0.0, 0.55), Eigen::Vector3d(0.0, 0.0, 0.0));
-  return s;
-}
 
 // IoU of the segmented mask with the rendered label: the refinement at full resolution leaves
 // a ~1 px fringe on a ~100 px object (measured 0.961).
