@@ -23,6 +23,7 @@
 #include "odil/kinematics/arm_model.h"
 #include "odil/kinematics/ik.h"
 #include "odil/robot/description.h"
+#include "odil/trial/trial.h"
 
 namespace odil::app {
 
@@ -41,6 +42,7 @@ struct BenchKinematicsArgs {
   bool cpu_budget = false;
   std::string out;
   bool force = false;
+  std::string config;
 };
 
 // Targets with the same stream on every platform: std::mt19937_64 is fully specified, and the
@@ -145,6 +147,7 @@ void Run(const BenchKinematicsArgs& args) {
     argv.insert(argv.end(), {"--out", args.out});
     if (args.force) argv.push_back("--force");
   }
+  if (!args.config.empty()) argv.insert(argv.end(), {"--config", args.config});
   const std::string command = ShellJoin(argv);
   const std::string load_before = LoadAverage();
   std::printf("%s\nseed %llu, %d targets, %s arm\n\n", command.c_str(),
@@ -152,7 +155,10 @@ void Run(const BenchKinematicsArgs& args) {
 
   const ArmModel model = ArmModel::FromDescription(robot::DefaultRobotDescription(), arm);
   const kinematics::IkSolver ik(model);
-  kinematics::IkOptions defaults;
+  // The solver's own defaults, or with --config the replay's IK options (adapt.ik).
+  const trial::TrialOptions effective = LoadConfigOrDefaults(args.config);
+  kinematics::IkOptions defaults =
+      args.config.empty() ? kinematics::IkOptions{} : effective.adapt.ik;
   if (args.cpu_budget) defaults.budget_clock = kinematics::IkBudgetClock::kThreadCpu;
 
   // The same targets and seeds for every row.
@@ -312,6 +318,7 @@ void Run(const BenchKinematicsArgs& args) {
   std::fputs(table.ToMarkdown().c_str(), stdout);
   if (out) {
     WriteBenchResults({table}, *out);
+    if (!args.config.empty()) WriteConfigYaml(*out, effective);
     out->Commit();
     std::printf("\nwrote %s\n", out->target().c_str());
   }
@@ -335,6 +342,10 @@ void RegisterBenchKinematics(CLI::App& bench) {
                 "Count the IK time budget in thread CPU time (for loaded machines)");
   cmd->add_option("--out", args->out, "Write results.md and results.json into this folder");
   cmd->add_flag("--force", args->force, "Replace a non-empty --out folder");
+  AddConfigOption(*cmd, &args->config)
+      ->description(
+          "YAML configuration (docs/config.md): its adapt.ik section replaces the "
+          "IK solver's defaults in the odil rows; written to OUT/config.yaml");
   cmd->callback([args] { Run(*args); });
 }
 

@@ -40,6 +40,7 @@
 #include "odil/perception/xfeat_pipeline.h"
 #include "odil/robot/description.h"
 #include "odil/sim/world.h"
+#include "odil/trial/trial.h"
 #include "pose_metrics.h"
 
 namespace odil::app {
@@ -60,6 +61,12 @@ struct BenchMatchersArgs {
   std::string out;
   bool force = false;
   std::string weights_dir;  // Empty: the learned rows are left out (the weights are the user's).
+  std::string config;       // Empty: the defaults.
+  // From --config (or the defaults): each row's stage-two options start from servo.wrist, the
+  // rendered worlds use the world section, the segmentation table servo.segmenter.
+  perception::WristPoseEstimatorOptions wrist;
+  sim::WorldOptions world;
+  perception::ClusterSegmenterOptions segmenter;
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -236,8 +243,9 @@ std::vector<MethodSpec> Methods(bool learned) {
 }
 
 perception::WristPoseEstimatorOptions EstimatorOptions(const MethodSpec& m,
-                                                       const std::string& weights_dir) {
-  perception::WristPoseEstimatorOptions o;
+                                                       const BenchMatchersArgs& args) {
+  const std::string& weights_dir = args.weights_dir;
+  perception::WristPoseEstimatorOptions o = args.wrist;
   o.features.type = m.detector;
   o.matcher.type = m.matcher;
   // Read only by the learned types; the classical ones ignore it.
@@ -410,7 +418,11 @@ double SecondsSince(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
-void Run(const BenchMatchersArgs& args) {
+void Run(BenchMatchersArgs args) {
+  const trial::TrialOptions effective = LoadConfigOrDefaults(args.config);
+  args.wrist = effective.servo.wrist;
+  args.world = effective.world;
+  args.segmenter = effective.servo.segmenter;
   const int num_objects = args.objects > 0 ? args.objects : (args.quick ? 2 : 12);
   const int num_images = args.images > 0 ? args.images : (args.quick ? 3 : 10);
   const int seg_trials =
@@ -431,6 +443,7 @@ void Run(const BenchMatchersArgs& args) {
     if (args.force) argv.push_back("--force");
   }
   if (!args.weights_dir.empty()) argv.insert(argv.end(), {"--weights-dir", args.weights_dir});
+  if (!args.config.empty()) argv.insert(argv.end(), {"--config", args.config});
   const std::string command = ShellJoin(argv);
   const std::vector<Viewpoint> viewpoints = MakeViewpoints(levels);
   const bool learned = !args.weights_dir.empty();
@@ -440,7 +453,7 @@ void Run(const BenchMatchersArgs& args) {
   for (const MethodSpec& m : methods) {
     if (m.detector != "xfeat") continue;
     try {
-      const perception::WristPoseEstimatorOptions o = EstimatorOptions(m, args.weights_dir);
+      const perception::WristPoseEstimatorOptions o = EstimatorOptions(m, args);
       o.Validate();
       perception::ValidateFeatureMatcherPair(o.features, o.matcher);
       (void)perception::MakeFeatureExtractor(o.features);
@@ -484,9 +497,8 @@ void Run(const BenchMatchersArgs& args) {
     similar.label = target.label + " (other print)";
     const std::vector<BenchObjectSpec> distractors = {BenchObjectByIndex(obj + 1),
                                                       BenchObjectByIndex(obj + 5), similar};
-    sim::WorldOptions world_options;
+    sim::WorldOptions world_options = args.world;
     world_options.seed = args.seed * 1000 + static_cast<std::uint64_t>(obj);
-    world_options.sensor_noise = true;
     sim::World world(robot_description, MakeBenchScene(target, distractors), world_options);
     const int wrist = FindWristCamera(world, robot::Arm::kRight);
     ODIL_CHECK(wrist >= 0, "the default robot has a right wrist camera");
@@ -556,7 +568,7 @@ void Run(const BenchMatchersArgs& args) {
       auto& cache = shared[m.detector];
       if (!cache) cache = std::make_shared<SharedFeatures>();
       ++cache->generation;
-      const perception::WristPoseEstimatorOptions options = EstimatorOptions(m, args.weights_dir);
+      const perception::WristPoseEstimatorOptions options = EstimatorOptions(m, args);
       estimators.push_back(std::make_unique<perception::WristPoseEstimator>(
           bottleneck.frame, bottleneck.task_mask, options,
           std::make_unique<SharingExtractor>(perception::MakeFeatureExtractor(options.features),
@@ -646,7 +658,8 @@ void Run(const BenchMatchersArgs& args) {
     const sim::Capture demo = world.CaptureCamera(0, /*with_labels=*/true);
     std::unique_ptr<perception::ClusterSegmenter> segmenter;
     try {
-      segmenter = std::make_unique<perception::ClusterSegmenter>(demo.frame, demo.task_mask);
+      segmenter = std::make_unique<perception::ClusterSegmenter>(demo.frame, demo.task_mask,
+                                                                 args.segmenter);
     } catch (const std::invalid_argument& e) {
       skipped.push_back(target.label + ": segmenter not built (" + e.what() + ")");
     }
@@ -892,6 +905,7 @@ void Run(const BenchMatchersArgs& args) {
   }
   if (out) {
     WriteBenchResults({accuracy, timing, segmentation}, *out);
+    WriteConfigYaml(*out, effective);
     out->Commit();
     std::printf("wrote %s\n", out->target().c_str());
   }
@@ -925,6 +939,12 @@ void RegisterBenchMatchers(CLI::App& bench) {
                   std::string("Add the XFeat+MNN and XFeat+LighterGlue rows, with ") +
                       perception::kXFeatBackboneFile + " and " + perception::kLighterGlueFile +
                       " from this folder (without it, those rows are omitted)");
+  AddConfigOption(*cmd, &args->config)
+      ->description(
+          "YAML configuration (docs/config.md): servo.wrist is every row's starting "
+          "point (each row sets its detector, matcher and RANSAC), servo.segmenter "
+          "the segmentation table's, world the rendered scenes'; written to "
+          "OUT/config.yaml");
   cmd->callback([args] { Run(*args); });
 }
 

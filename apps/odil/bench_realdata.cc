@@ -25,6 +25,7 @@
 #include "odil/geometry/so3.h"
 #include "odil/perception/homography_estimator.h"
 #include "odil/perception/wrist_pose_estimator.h"
+#include "odil/trial/trial.h"
 #include "pose_metrics.h"
 #include "rgbd_files.h"
 
@@ -42,6 +43,7 @@ struct BenchRealdataArgs {
   double depth_factor = 1.0;
   std::string out;
   bool force = false;
+  std::string config;
 };
 
 // Frame gaps of the pairs, cycled: from consecutive frames (~1 cm, ~0.6° apart, median) to 20
@@ -158,6 +160,9 @@ void Add(Errors* e, bool ok, double t_mm, double r_deg, int inliers) {
 }
 
 void Run(const BenchRealdataArgs& args) {
+  // Stage two's rows start from the config's servo.wrist, stage three's from servo.homography;
+  // each row sets its detector (and RANSAC), --max-depth the depth range.
+  const trial::TrialOptions effective = LoadConfigOrDefaults(args.config);
   const Dataset data = LoadDataset(args.data);
   std::optional<config::OutputDir> out;
   if (!args.out.empty()) out.emplace(args.out, args.force);
@@ -174,6 +179,7 @@ void Run(const BenchRealdataArgs& args) {
     argv.insert(argv.end(), {"--out", args.out});
     if (args.force) argv.push_back("--force");
   }
+  if (!args.config.empty()) argv.insert(argv.end(), {"--config", args.config});
   const std::string command = ShellJoin(argv);
   const std::string load_before = LoadAverage();
   const std::vector<PairSpec> pairs = MakePairs(data, args.pairs);
@@ -206,7 +212,7 @@ void Run(const BenchRealdataArgs& args) {
     motion_t_mm.push_back(10.0 * motion.translation_cm);
     motion_r_deg.push_back(motion.rotation_deg);
     for (std::size_t r = 0; r < rows.size(); ++r) {
-      perception::WristPoseEstimatorOptions options;
+      perception::WristPoseEstimatorOptions options = effective.servo.wrist;
       options.features.type = rows[r].detector;
       options.use_ransac = options.use_weights = rows[r].ransac;
       options.max_depth_m = args.max_depth_m;
@@ -218,7 +224,11 @@ void Run(const BenchRealdataArgs& args) {
           e.ok() ? e.num_inliers : 0);
     }
     for (const std::string& detector : detectors) {
-      perception::HomographyEstimatorOptions options;
+      // Without a config, the estimator's own defaults (the servo's differ only in rho_from_depth,
+      // which the rotation measured here does not use).
+      perception::HomographyEstimatorOptions options =
+          args.config.empty() ? perception::HomographyEstimatorOptions{}
+                              : effective.servo.homography;
       options.features.type = detector;
       options.max_depth_m = args.max_depth_m;
       perception::HomographyEstimator estimator(frame0, whole, options);
@@ -310,6 +320,7 @@ void Run(const BenchRealdataArgs& args) {
   std::fputs(table3.ToMarkdown().c_str(), stdout);
   if (out) {
     WriteBenchResults({table2, table3}, *out);
+    WriteConfigYaml(*out, effective);
     out->Commit();
     std::printf("\nwrote %s\n", out->target().c_str());
   }
@@ -337,6 +348,11 @@ void RegisterBenchRealdata(CLI::App& bench) {
       ->capture_default_str();
   cmd->add_option("--out", args->out, "Write results.md and results.json into this folder");
   cmd->add_flag("--force", args->force, "Replace a non-empty --out folder");
+  AddConfigOption(*cmd, &args->config)
+      ->description(
+          "YAML configuration (docs/config.md): servo.wrist and servo.homography are "
+          "the rows' starting points (each row sets its detector and RANSAC); "
+          "written to OUT/config.yaml");
   cmd->callback([args] { Run(*args); });
 }
 

@@ -8,6 +8,9 @@
 namespace odil::trial {
 struct TrialOptions;
 }
+namespace odil::config {
+class OutputDir;
+}
 
 namespace odil::app {
 
@@ -34,5 +37,8 @@ CLI::Option* AddConfigOption(CLI::App& cmd, std::string* path);
 /// The configuration in `path` on top of the defaults, or the defaults if `path` is empty
 /// (trial::LoadTrialConfig; throws config::ConfigError naming the file and the key).
 trial::TrialOptions LoadConfigOrDefaults(const std::string& path);
+/// Writes `options` (trial::DumpTrialConfig) as config.yaml into `out`'s staging folder, so that
+/// a benchmark's or render's folder says what it ran with.
+void WriteConfigYaml(const config::OutputDir& out, const trial::TrialOptions& options);
 
 }  // namespace odil::app

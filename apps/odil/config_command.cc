@@ -3,10 +3,13 @@
 //   odil config show > my.yaml    # edit, then: odil run --config my.yaml ...
 
 #include <cstdio>
+#include <fstream>
 #include <memory>
+#include <stdexcept>
 #include <string>
 
 #include "commands.h"
+#include "odil/config/output_dir.h"
 #include "odil/trial/trial_config.h"
 
 namespace odil::app {
@@ -19,6 +22,14 @@ CLI::Option* AddConfigOption(CLI::App& cmd, std::string* path) {
 
 trial::TrialOptions LoadConfigOrDefaults(const std::string& path) {
   return path.empty() ? trial::DefaultTrialConfig() : trial::LoadTrialConfig(path);
+}
+
+void WriteConfigYaml(const config::OutputDir& out, const trial::TrialOptions& options) {
+  const std::string path = out.Path("config.yaml");
+  std::ofstream file(path);
+  file << trial::DumpTrialConfig(options);
+  file.close();
+  if (!file) throw std::runtime_error(path + ": cannot write (permissions or disk space?)");
 }
 
 void RegisterConfigCommand(CLI::App& app) {

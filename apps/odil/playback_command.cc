@@ -43,10 +43,10 @@ std::string CameraByMount(const playback::Recording& recording, robot::CameraMou
   for (const playback::CameraInfo& c : recording.cameras) {
     if (c.mount == mount) return c.name;
   }
-  throw config::ConfigError(dir + "/recording.json: cameras: no " +
-                            (mount == robot::CameraMount::kEyeToHand ? "eye-to-hand (global)"
-                                                                     : "eye-in-hand (wrist)") +
-                            " camera");
+  throw config::ConfigError(
+      dir + "/recording.json: cameras: no " +
+      (mount == robot::CameraMount::kEyeToHand ? "eye-to-hand (global)" : "eye-in-hand (wrist)") +
+      " camera");
 }
 
 std::string SourceString(const playback::Recording& recording, const char* key,
@@ -81,8 +81,8 @@ void RunPlayback(const PlaybackArgs& args) {
   std::unique_ptr<config::OutputDir> out;
   if (!args.out.empty()) out = std::make_unique<config::OutputDir>(args.out, args.force);
   const playback::Recording recording = playback::LoadRecording(dir);
-  const std::string demo_path = args.demo.empty() ? SourceString(recording, "demo", dir.string())
-                                                  : args.demo;
+  const std::string demo_path =
+      args.demo.empty() ? SourceString(recording, "demo", dir.string()) : args.demo;
   const demo::Demonstration demo = demo::LoadDemonstration(demo_path);
   const fs::path config_path = dir / SourceString(recording, "config", dir.string());
   const trial::TrialOptions options = trial::LoadTrialConfig(config_path.string());
@@ -106,9 +106,9 @@ void RunPlayback(const PlaybackArgs& args) {
   if (!args.quiet) {
     std::fprintf(stderr, "playback: %zu periods of %s (%s, %s, %s, seed %s) through %s\n",
                  recording.periods.size(), dir.string().c_str(),
-                 recording.source.value("task", "?").c_str(),
-                 trial::ToString(options.method), tasks::ToString(options.condition),
-                 std::to_string(options.seed).c_str(), servo->name().c_str());
+                 recording.source.value("task", "?").c_str(), trial::ToString(options.method),
+                 tasks::ToString(options.condition), std::to_string(options.seed).c_str(),
+                 servo->name().c_str());
   }
   servo::ServoRunOptions run_options;
   run_options.stop = robot.ended_flag();
@@ -150,27 +150,28 @@ void RunPlayback(const PlaybackArgs& args) {
     out->Commit();
   }
 
-  std::printf("playback of %s: %d of %d periods, %d joint commands compared, largest deviation "
-              "%.3g rad; frames missing %d, unused %d; %.1f s\n",
-              dir.string().c_str(), c.periods_played, c.periods_recorded,
-              c.joint_commands_compared, c.max_joint_deviation_rad,
-              global.missing() + wrist.missing(), global.Unused() + wrist.Unused(), wall_s);
+  std::printf(
+      "playback of %s: %d of %d periods, %d joint commands compared, largest deviation "
+      "%.3g rad; frames missing %d, unused %d; %.1f s\n",
+      dir.string().c_str(), c.periods_played, c.periods_recorded, c.joint_commands_compared,
+      c.max_joint_deviation_rad, global.missing() + wrist.missing(),
+      global.Unused() + wrist.Unused(), wall_s);
   std::printf("  servo: live %s, playback %s%s\n", live_converged ? "converged" : "failed",
               result.converged ? "converged" : ("failed: " + result.failure_reason).c_str(),
-              std::isfinite(dt_m) ? (", final estimates differ by " +
-                                     std::to_string(dt_m * 1e3).substr(0, 6) + " mm / " +
-                                     std::to_string(dr_rad * 180.0 / M_PI).substr(0, 6) + " deg")
-                                        .c_str()
-                                  : "");
+              std::isfinite(dt_m)
+                  ? (", final estimates differ by " + std::to_string(dt_m * 1e3).substr(0, 6) +
+                     " mm / " + std::to_string(dr_rad * 180.0 / M_PI).substr(0, 6) + " deg")
+                        .c_str()
+                  : "");
   if (!args.out.empty()) std::printf("  report: %s/playback.json\n", args.out.c_str());
   if (!c.reproduced()) {
-    const double t_s = c.first_divergent_period >= 0 &&
-                               recording.periods[c.first_divergent_period].has_joint_state
-                           ? recording.periods[c.first_divergent_period].joint_state.stamp_s
-                           : NAN;
+    const double t_s =
+        c.first_divergent_period >= 0 && recording.periods[c.first_divergent_period].has_joint_state
+            ? recording.periods[c.first_divergent_period].joint_state.stamp_s
+            : NAN;
     throw std::runtime_error("playback diverged from the recording at period " +
-                             std::to_string(c.first_divergent_period) + " (t = " +
-                             std::to_string(t_s).substr(0, 6) + " s): " + c.divergence);
+                             std::to_string(c.first_divergent_period) +
+                             " (t = " + std::to_string(t_s).substr(0, 6) + " s): " + c.divergence);
   }
   std::printf("  REPRODUCED: every command within %.3g rad of the recorded one\n",
               args.tolerance_rad);

@@ -12,6 +12,7 @@
 
 #include "commands.h"
 #include "odil/perception/wrist_pose_estimator.h"
+#include "odil/trial/trial.h"
 #include "pose_json.h"
 #include "rgbd_files.h"
 
@@ -25,7 +26,9 @@ struct PoseArgs {
   double depth_scale_m = 0.001;  // RealSense Z16: 1 unit = 1 mm.
   double max_depth_m = 0.0;      // 0: the estimator's default.
   std::string feature = "sift";
+  bool feature_given = false;
   bool no_ransac = false;
+  std::string config;
 };
 
 // Exit status of a run whose inputs were fine but whose estimate failed (too few matches, ...):
@@ -33,6 +36,9 @@ struct PoseArgs {
 constexpr int kEstimateFailedExitCode = 2;
 
 void Run(const PoseArgs& args) {
+  // The config's stage-two options (servo.wrist), then the flags given explicitly; read first so
+  // that a bad file is refused before any image is.
+  perception::WristPoseEstimatorOptions options = LoadConfigOrDefaults(args.config).servo.wrist;
   const cv::Size size0 = ReadImageSize(args.rgb0, "--rgb0");
   const camera::Intrinsics K =
       ParseIntrinsics(args.intrinsics, size0.width, size0.height, "--intrinsics");
@@ -51,10 +57,11 @@ void Run(const PoseArgs& args) {
   const cv::Mat mask0 = args.mask0.empty() ? cv::Mat(size0, CV_8UC1, cv::Scalar(255))
                                            : LoadMask(args.mask0, "--mask0", size0);
 
-  perception::WristPoseEstimatorOptions options;
-  options.features.type = args.feature;
-  options.use_ransac = !args.no_ransac;
-  options.use_weights = !args.no_ransac;
+  if (args.feature_given || args.config.empty()) options.features.type = args.feature;
+  if (args.no_ransac) {
+    options.use_ransac = false;
+    options.use_weights = false;
+  }
   if (args.max_depth_m > 0.0) options.max_depth_m = args.max_depth_m;
   options.Validate();
   perception::WristPoseEstimator estimator(frame0, mask0, options);
@@ -70,8 +77,9 @@ void Run(const PoseArgs& args) {
       {"status", perception::ToString(e.status)},
       {"ok", e.ok()},
       {"message", e.message},
-      {"feature", args.feature},
-      {"ransac_and_weights", !args.no_ransac},
+      {"feature", options.features.type},
+      {"matcher", options.matcher.type},
+      {"ransac_and_weights", options.use_ransac && options.use_weights},
       {"intrinsics", IntrinsicsToJson(K)},
       {"depth_scale_m_per_unit", args.depth_scale_m},
       {"X_C1C0", PoseToJson(e.X_CwCwB)},
@@ -127,12 +135,20 @@ void RegisterPoseCommand(CLI::App& app) {
       ->check(CLI::PositiveNumber);
   cmd->add_option("--mask0", args->mask0,
                   "Object mask of frame 0 (8-bit PNG, nonzero = object); default: whole image");
-  cmd->add_option("--feature", args->feature, "Detector")
-      ->check(CLI::IsMember({"sift", "orb", "akaze"}))
-      ->capture_default_str();
+  CLI::Option* feature = cmd->add_option("--feature", args->feature, "Detector")
+                             ->check(CLI::IsMember({"sift", "orb", "akaze"}))
+                             ->capture_default_str();
   cmd->add_flag("--no-ransac", args->no_ransac,
                 "One unweighted Kabsch over all matches (the paper's Table I protocol)");
-  cmd->callback([args] { Run(*args); });
+  AddConfigOption(*cmd, &args->config)
+      ->description(
+          "YAML configuration (docs/config.md): its servo.wrist section (features, "
+          "matcher, RANSAC, depth range) is used; --feature, --no-ransac and "
+          "--max-depth override it");
+  cmd->callback([args, feature] {
+    args->feature_given = feature->count() > 0;
+    Run(*args);
+  });
 }
 
 }  // namespace odil::app

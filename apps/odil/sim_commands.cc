@@ -12,6 +12,7 @@
 #include "odil/camera/image_io.h"
 #include "odil/config/output_dir.h"
 #include "odil/sim/world.h"
+#include "odil/trial/trial.h"
 #include "pose_json.h"
 
 namespace odil::app {
@@ -26,6 +27,7 @@ struct RenderArgs {
   std::string out;
   bool force = false;
   bool no_noise = false;
+  std::string config;
 };
 
 void WriteJson(const std::string& path, const json& j) {
@@ -36,11 +38,13 @@ void WriteJson(const std::string& path, const json& j) {
 
 void RunRender(const RenderArgs& args) {
   const auto t0 = std::chrono::steady_clock::now();
+  // The config file's world section (noise, calibration error, rendering, physics), if given.
+  trial::TrialOptions effective = LoadConfigOrDefaults(args.config);
   sim::SceneDescription scene = sim::LoadScene(args.scene);
   config::OutputDir out(args.out, args.force);
-  sim::WorldOptions options;
+  sim::WorldOptions& options = effective.world;
   options.seed = args.seed;
-  options.sensor_noise = !args.no_noise;
+  if (args.no_noise) options.sensor_noise = false;
   sim::World world(robot::DefaultRobotDescription(), scene, options);
   world.Advance(0.2);  // Let objects settle on the table.
 
@@ -81,8 +85,9 @@ void RunRender(const RenderArgs& args) {
   WriteJson(out.Path("cameras.json"),
             {{"format", "odil.cameras"},
              {"version", 1},
-             {"note", "What the controller may know: intrinsics, calibrated (imprecise) "
-                      "extrinsics and joint positions. Frames: docs/frames.md."},
+             {"note",
+              "What the controller may know: intrinsics, calibrated (imprecise) "
+              "extrinsics and joint positions. Frames: docs/frames.md."},
              {"scene", scene.name},
              {"seed", args.seed},
              {"joint_positions_rad", joints},
@@ -102,6 +107,7 @@ void RunRender(const RenderArgs& args) {
              {"X_RE_right", PoseToJson(world.TcpPoseInRobot(robot::Arm::kRight))},
              {"cameras", truth_cameras},
              {"objects", objects}});
+  WriteConfigYaml(out, effective);
   out.Commit();
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -123,7 +129,12 @@ void RegisterSimCommands(CLI::App& app) {
       ->capture_default_str();
   render->add_option("--out", args->out, "Output folder")->required();
   render->add_flag("--force", args->force, "Replace a non-empty output folder");
-  render->add_flag("--no-noise", args->no_noise, "Render without sensor noise");
+  render->add_flag("--no-noise", args->no_noise,
+                   "Render without sensor noise (overrides the config's world.sensor_noise)");
+  AddConfigOption(*render, &args->config)
+      ->description(
+          "YAML configuration (docs/config.md): its world section is used; the "
+          "effective one is written to OUT/config.yaml");
   render->callback([args] { RunRender(*args); });
 }
 

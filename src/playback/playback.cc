@@ -77,8 +77,8 @@ robot::GrabStatus PlaybackCamera::Grab(camera::RgbdFrame* frame) {
   }
   if (ref == nullptr) {
     ++missing_;
-    return {false, "playback: no " + info_.name + " frame was recorded in period " +
-                       std::to_string(k)};
+    return {false,
+            "playback: no " + info_.name + " frame was recorded in period " + std::to_string(k)};
   }
   used_[k] = true;
   *frame = LoadFrame(dir_, recording_, *ref);
@@ -101,9 +101,7 @@ int PlaybackCamera::Unused() const {
 
 namespace {
 
-std::string Describe(const JointCommand& c) {
-  return std::string(robot::ToString(c.arm)) + " arm";
-}
+std::string Describe(const JointCommand& c) { return std::string(robot::ToString(c.arm)) + " arm"; }
 
 /// Empty if the two periods' commands agree within tolerance; else what differs. Updates the
 /// largest joint deviation and the count of compared commands.

@@ -139,8 +139,8 @@ class Reader {
                                      const char* key) const {
     const json& v = Array(parent, where, key);
     if (v.size() != static_cast<std::size_t>(N)) {
-      Fail(Join(where, key), "expected " + std::to_string(N) + " numbers, got " +
-                                 std::to_string(v.size()));
+      Fail(Join(where, key),
+           "expected " + std::to_string(N) + " numbers, got " + std::to_string(v.size()));
     }
     Eigen::Matrix<double, N, 1> out;
     for (int i = 0; i < N; ++i) {
@@ -256,8 +256,9 @@ Period ReadPeriod(const Reader& r, const json& node, const std::string& where,
     FrameRef f;
     f.camera = r.Integer(frames[i], at, "camera");
     if (f.camera < 0 || f.camera >= static_cast<int>(recording.cameras.size())) {
-      r.Fail(at + ".camera", "no camera with index " + std::to_string(f.camera) + " (the manifest has " +
-                                 std::to_string(recording.cameras.size()) + ")");
+      r.Fail(at + ".camera", "no camera with index " + std::to_string(f.camera) +
+                                 " (the manifest has " + std::to_string(recording.cameras.size()) +
+                                 ")");
     }
     f.rgb_file = ReadFileName(r, frames[i], at, "rgb", dir);
     f.depth_file = ReadFileName(r, frames[i], at, "depth", dir);
@@ -292,7 +293,8 @@ Recorder::Recorder(const fs::path& dir, double control_period_s) : dir_(dir) {
                       ": cannot record here: the path exists and is not an empty folder");
   }
   fs::create_directories(dir_ / "frames", ec);
-  if (ec) throw ConfigError(dir_.string() + ": cannot create the recording folder: " + ec.message());
+  if (ec)
+    throw ConfigError(dir_.string() + ": cannot create the recording folder: " + ec.message());
   recording_.control_period_s = control_period_s;
   recording_.created_by = "odil playback::Recorder";
   recording_.periods.emplace_back();
@@ -444,7 +446,8 @@ robot::GrabStatus RecordingCamera::Grab(camera::RgbdFrame* frame) {
 Recording LoadRecording(const fs::path& dir) {
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) {
-    throw ConfigError(dir.string() + ": not a recording folder (it does not exist or is not a folder)");
+    throw ConfigError(dir.string() +
+                      ": not a recording folder (it does not exist or is not a folder)");
   }
   const fs::path manifest = dir / kManifest;
   if (!fs::is_regular_file(manifest, ec)) {

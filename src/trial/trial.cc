@@ -160,18 +160,21 @@ std::unique_ptr<servo::VisualServo> MakeServo(const servo::BottleneckViews& view
     case Method::kOdil:
       return std::make_unique<servo::ThreeStageServo>(views, model, servo_options);
     case Method::kFgrIcp: {
-      servo::GlobalOpenLoopServoOptions o;
+      servo::GlobalOpenLoopServoOptions o = options.fgr_icp;
       o.six_dof = servo_options.six_dof;
+      o.control_period_s = servo_options.control_period_s;
       return std::make_unique<servo::GlobalOpenLoopServo>(views, model, o);
     }
     case Method::kDinoBot: {
-      servo::DinoBotServoOptions o;
+      servo::DinoBotServoOptions o = options.dinobot;
       o.six_dof = servo_options.six_dof;
+      o.control_period_s = servo_options.control_period_s;
       return std::make_unique<servo::DinoBotServo>(views, model, o);
     }
     case Method::kRoboTap: {
-      servo::RoboTapServoOptions o;
+      servo::RoboTapServoOptions o = options.robotap;
       o.six_dof = servo_options.six_dof;
+      o.control_period_s = servo_options.control_period_s;
       return std::make_unique<servo::RoboTapServo>(views, model, o);
     }
   }

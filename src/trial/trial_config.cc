@@ -628,6 +628,70 @@ void Visit(Fields& f, servo::ThreeStageServoOptions& o) {
       "homography", [&] { Visit(f, o.homography); }, [&] { o.homography.Validate(); });
 }
 
+// --- The baselines (docs/baselines.md). six_dof and control_period_s are not keys: the trial
+// sets them from the condition and world.control_period_s, as for the servo section. ---
+
+void Visit(Fields& f, servo::GlobalOpenLoopServoOptions& o) {
+  f.Number("gain_translation_per_s", o.gain_translation_per_s, Gt(0.0), "1/s");
+  f.Number("gain_rotation_per_s", o.gain_rotation_per_s, Gt(0.0), "1/s");
+  f.Number("max_speed_m_s", o.max_speed_m_s, Gt(0.0), "m/s");
+  f.Number("max_angular_rad_s", o.max_angular_rad_s, Gt(0.0), "rad/s");
+  f.Number("converged_m", o.converged_m, Gt(0.0), "m");
+  f.Number("converged_rad", o.converged_rad, Gt(0.0), "rad");
+  f.Integer("max_global_failures", o.max_global_failures, Ge(1));
+  f.Number("timeout_s", o.timeout_s, Gt(0.0), "s");
+  f.Section(
+      "ik", [&] { Visit(f, o.ik, /*with_mode=*/false); }, [&] { o.ik.Validate(); });
+  f.Section(
+      "segmenter", [&] { Visit(f, o.segmenter); }, [&] { o.segmenter.Validate(); });
+  f.Section(
+      "registration", [&] { Visit(f, o.registration); }, [&] { o.registration.Validate(); });
+}
+
+void Visit(Fields& f, servo::DinoBotServoOptions& o) {
+  f.Number("image_scale", o.image_scale, OpenClosed(0.0, 1.0));
+  f.Integer("grid_stride_px", o.grid_stride_px, Ge(1), "px");
+  f.Number("descriptor_size_px", o.descriptor_size_px, Gt(0.0), "px");
+  f.Integer("num_correspondences", o.num_correspondences, Ge(3));
+  f.Integer("min_correspondences", o.min_correspondences, Ge(3));
+  f.Section(
+      "lifting", [&] { Visit(f, o.lifting); }, [&] { o.lifting.Validate(); });
+  f.Number("step_fraction", o.step_fraction, OpenClosed(0.0, 1.0));
+  f.Number("max_speed_m_s", o.max_speed_m_s, Gt(0.0), "m/s");
+  f.Number("max_angular_rad_s", o.max_angular_rad_s, Gt(0.0), "rad/s");
+  f.Number("converged_m", o.converged_m, Gt(0.0), "m");
+  f.Number("converged_rad", o.converged_rad, Gt(0.0), "rad");
+  f.Integer("converge_window", o.converge_window, Ge(1), "steps");
+  f.Integer("max_lost_steps", o.max_lost_steps, Ge(1), "steps");
+  f.Number("timeout_s", o.timeout_s, Gt(0.0), "s");
+  f.Section(
+      "ik", [&] { Visit(f, o.ik, /*with_mode=*/false); }, [&] { o.ik.Validate(); });
+}
+
+void Visit(Fields& f, servo::RoboTapServoOptions& o) {
+  VisitFeaturesAndMatcher(f, o.features, o.matcher);
+  f.Integer("min_points", o.min_points, Ge(3));
+  f.Integer("reacquire_below_points", o.reacquire_below_points, Ge(3));
+  f.Integer("klt_window_px", o.klt_window_px, Ge(3), "px");
+  f.Integer("klt_pyramid_levels", o.klt_pyramid_levels, Ge(0));
+  f.Integer("klt_max_iterations", o.klt_max_iterations, Ge(1));
+  f.Number("klt_epsilon_px", o.klt_epsilon_px, Gt(0.0), "px");
+  f.Number("klt_max_forward_backward_px", o.klt_max_forward_backward_px, Gt(0.0), "px");
+  f.Number("gain_per_s", o.gain_per_s, Gt(0.0), "1/s");
+  f.Number("max_speed_m_s", o.max_speed_m_s, Gt(0.0), "m/s");
+  f.Number("max_angular_rad_s", o.max_angular_rad_s, Gt(0.0), "rad/s");
+  f.Section(
+      "lifting", [&] { Visit(f, o.lifting); }, [&] { o.lifting.Validate(); });
+  f.Number("converged_px", o.converged_px, Gt(0.0), "px");
+  f.Integer("converge_window", o.converge_window, Ge(1), "steps");
+  f.Number("stall_improvement_px", o.stall_improvement_px, Ge(0.0), "px");
+  f.Integer("stall_steps", o.stall_steps, Ge(1), "steps");
+  f.Integer("max_lost_steps", o.max_lost_steps, Ge(1), "steps");
+  f.Number("timeout_s", o.timeout_s, Gt(0.0), "s");
+  f.Section(
+      "ik", [&] { Visit(f, o.ik, /*with_mode=*/false); }, [&] { o.ik.Validate(); });
+}
+
 void Visit(Fields& f, kinematics::IkOptions& o) {
   f.Number("timeout_s", o.timeout_s, OpenClosed(0.0, 60.0), "s");
   f.Enum<kinematics::IkBudgetClock>("budget_clock", o.budget_clock,
@@ -713,6 +777,17 @@ void Visit(Fields& f, TrialOptions& o) {
         Visit(f, o.servo);
       },
       [&] { o.servo.Validate(); });
+  f.Section("baselines", [&] {
+    // Each steps at the robot's rate too; set before its Validate (gain bounds).
+    o.fgr_icp.control_period_s = o.dinobot.control_period_s = o.robotap.control_period_s =
+        o.world.control_period_s;
+    f.Section(
+        "fgr_icp", [&] { Visit(f, o.fgr_icp); }, [&] { o.fgr_icp.Validate(); });
+    f.Section(
+        "dinobot", [&] { Visit(f, o.dinobot); }, [&] { o.dinobot.Validate(); });
+    f.Section(
+        "robotap", [&] { Visit(f, o.robotap); }, [&] { o.robotap.Validate(); });
+  });
   f.Section(
       "adapt", [&] { Visit(f, o.adapt); }, [&] { o.adapt.Validate(); });
 }
@@ -761,6 +836,8 @@ std::vector<ConfigFieldInfo> ListTrialConfigFields() {
   return fields.fields();
 }
 
-std::vector<std::string> TrialConfigSections() { return {"trial", "world", "servo", "adapt"}; }
+std::vector<std::string> TrialConfigSections() {
+  return {"trial", "world", "servo", "baselines", "adapt"};
+}
 
 }  // namespace odil::trial

@@ -42,8 +42,8 @@ expect_fail "servo.law.lambda" "$ODIL" run --demo "$DEMO" --out "$WORK/bad_run" 
 [ ! -e "$WORK/bad_run" ] || fail "a refused run left a folder"
 
 # DINOBot keeps the runs short (~12 s each) and, using no global registration, is bit-exact
-# between runs: odil and fgr_icp go through Open3D's FGR/RANSAC, whose random engine nothing
-# seeds, and their re-runs differ by ~0.01 mm (docs/config.md).
+# between runs: odil and fgr_icp go through Open3D's FGR/RANSAC on OpenMP threads, and their
+# re-runs differ in the last bits (docs/config.md).
 R1="$WORK/run1"
 "$ODIL" run --demo "$DEMO" --out "$R1" --method dinobot --seed 2 --quiet > "$WORK/run1.log" \
   || fail "run 1: $(tail -3 "$WORK/run1.log")"
@@ -86,4 +86,27 @@ print('re-run identical: servo error %.4f mm / %.4f deg, %s' % (
     r1['servo']['final_error_mm'], r1['servo']['final_error_deg'],
     'success' if r1['success'] else 'failure (%s)' % r1['failure_stage']))
 PY
+
+# --- the other commands take --config too, and write the one they used --------------------------
+printf 'world:\n  sensor_noise: false\n' > "$WORK/quiet_world.yaml"
+"$ODIL" sim render --out "$WORK/render" --config "$WORK/quiet_world.yaml" > /dev/null
+grep -q "^  sensor_noise: false" "$WORK/render/config.yaml" || fail "sim render used the config's world"
+"$ODIL" sim render --out "$WORK/render2" > /dev/null
+python3 - "$WORK/render/global_depth.png" "$WORK/render2/global_depth.png" <<'PY' || fail "noise-free render equals the noisy one"
+import sys
+a, b = (open(p, 'rb').read() for p in sys.argv[1:])
+sys.exit(0 if a != b else 1)
+PY
+expect_fail "servo.law.lambda" "$ODIL" sim render --out "$WORK/render3" --config "$WORK/unknown.yaml"
+[ ! -e "$WORK/render3" ] || fail "a refused render left a folder"
+printf 'adapt:\n  ik:\n    max_restarts: 3\n' > "$WORK/ik.yaml"
+"$ODIL" bench kinematics --targets 20 --config "$WORK/ik.yaml" --out "$WORK/bk" > "$WORK/bk.log"
+grep -q "^    max_restarts: 3 " "$WORK/bk/config.yaml" || fail "bench kinematics wrote its config"
+grep -q '"max_restarts": 3' "$WORK/bk/results.json" || fail "bench kinematics used adapt.ik"
+grep -q -- "--config $WORK/ik.yaml" "$WORK/bk/results.md" || fail "results.md names the config"
+for cmd in "bench matchers --quick" "bench kinematics --quick" "bench realdata --data $WORK" \
+           "pose --rgb0 a.png --depth0 a.png --rgb1 b.png --depth1 b.png --intrinsics 1,1,1,1"; do
+  # shellcheck disable=SC2086
+  expect_fail "servo.law.lambda" "$ODIL" $cmd --config "$WORK/unknown.yaml"
+done
 echo ok

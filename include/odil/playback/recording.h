@@ -58,20 +58,20 @@ struct GripperCommand {
 
 /// A frame grabbed in one period: which camera and the files holding it.
 struct FrameRef {
-  int camera = 0;          ///< Index into Recording::cameras.
-  std::string rgb_file;    ///< Relative to the recording folder.
+  int camera = 0;        ///< Index into Recording::cameras.
+  std::string rgb_file;  ///< Relative to the recording folder.
   std::string depth_file;
   double stamp_s = 0.0;
 };
 
 /// One control period: from one WaitForNextPeriod to the next.
 struct Period {
-  bool has_joint_state = false;     ///< False if the controller did not read it this period.
-  robot::JointState joint_state;    ///< The first read of the period (the state is held within).
-  std::vector<JointCommand> joint_commands;      ///< In the order sent.
+  bool has_joint_state = false;   ///< False if the controller did not read it this period.
+  robot::JointState joint_state;  ///< The first read of the period (the state is held within).
+  std::vector<JointCommand> joint_commands;  ///< In the order sent.
   std::vector<GripperCommand> gripper_commands;
-  std::vector<FrameRef> frames;     ///< In the order grabbed.
-  bool stop = false;                ///< Robot::Stop() was called in this period.
+  std::vector<FrameRef> frames;  ///< In the order grabbed.
+  bool stop = false;             ///< Robot::Stop() was called in this period.
 };
 
 struct Recording {

@@ -20,6 +20,9 @@
 #include "odil/coordination/adapt.h"
 #include "odil/demo/demonstration.h"
 #include "odil/kinematics/arm_model.h"
+#include "odil/servo/dinobot_servo.h"
+#include "odil/servo/global_open_loop_servo.h"
+#include "odil/servo/robotap_servo.h"
 #include "odil/servo/servo_runner.h"
 #include "odil/servo/three_stage_servo.h"
 #include "odil/sim/world.h"
@@ -42,6 +45,11 @@ struct TrialOptions {
   std::uint64_t seed = 0;
   sim::WorldOptions world;  ///< Its seed is replaced by `seed`.
   servo::ThreeStageServoOptions servo;
+  /// The baselines' options (docs/baselines.md); six_dof and control_period_s are set by the
+  /// trial (condition, world rate), as for `servo`.
+  servo::GlobalOpenLoopServoOptions fgr_icp;
+  servo::DinoBotServoOptions dinobot;
+  servo::RoboTapServoOptions robotap;
   coordination::AdaptOptions adapt;
   /// The wrist-only baselines start this far above the true test bottleneck (m), as the paper
   /// placed them by hand ("approximately 10 cm above the bottleneck").

@@ -4,11 +4,11 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include <unistd.h>
 #include <filesystem>
 #include <fstream>
 #include <random>
 #include <sstream>
-#include <unistd.h>
 
 #include "odil/config/yaml_node.h"
 #include "odil/playback/recording.h"
@@ -55,8 +55,9 @@ class FakeCamera : public robot::RgbdCamera {
   Arm arm() const override { return Arm::kRight; }
   camera::Intrinsics intrinsics() const override { return intrinsics_; }
   geometry::Pose calibrated_extrinsics() const override {
-    return geometry::Pose(Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized())),
-                          Eigen::Vector3d(0.1, -0.2, 0.3));
+    return geometry::Pose(
+        Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized())),
+        Eigen::Vector3d(0.1, -0.2, 0.3));
   }
   robot::GrabStatus Grab(camera::RgbdFrame* frame) override {
     const robot::JointState s = robot_->ReadJointState();
