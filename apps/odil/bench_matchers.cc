@@ -42,6 +42,7 @@
 #include "odil/sim/world.h"
 #include "odil/trial/trial.h"
 #include "pose_metrics.h"
+#include "progress_line.h"
 
 namespace odil::app {
 
@@ -62,6 +63,8 @@ struct BenchMatchersArgs {
   bool force = false;
   std::string weights_dir;  // Empty: the learned rows are left out (the weights are the user's).
   std::string config;       // Empty: the defaults.
+  bool quiet = false;
+  bool verbose = false;
   // From --config (or the defaults): each row's stage-two options start from servo.wrist, the
   // rendered worlds use the world section, the segmentation table servo.segmenter.
   perception::WristPoseEstimatorOptions wrist;
@@ -484,6 +487,10 @@ void Run(BenchMatchersArgs args) {
   std::vector<int> visible_count_by_view(viewpoints.size(), 0);
 
   const auto t_start = Clock::now();
+  const ProgressLine progress(args.quiet     ? ProgressLine::kQuiet
+                              : args.verbose ? ProgressLine::kVerbose
+                                             : ProgressLine::kNormal,
+                              "[bench matchers] ");
   const std::int64_t total_images =
       static_cast<std::int64_t>(num_objects) * viewpoints.size() * num_images;
   std::int64_t images_done = 0;
@@ -625,12 +632,17 @@ void Run(BenchMatchersArgs args) {
         }
         ++images_done;
       }
-      std::fprintf(stderr,
-                   "[bench matchers] object %d/%d (%s), viewpoint %zu/%zu (%s): %lld/%lld "
-                   "images, %.0f s\n",
-                   obj + 1, num_objects, target.label.c_str(), v + 1, viewpoints.size(),
-                   view.name.c_str(), static_cast<long long>(images_done),
-                   static_cast<long long>(total_images), SecondsSince(t_start));
+      const double t_s = SecondsSince(t_start);
+      // ETA from the images done so far (segmentation, a few % of the time, is not counted).
+      const double eta_s = images_done > 0 ? t_s / images_done * (total_images - images_done) : NAN;
+      char line[256];
+      std::snprintf(
+          line, sizeof(line),
+          "%lld/%lld images, elapsed %s, ETA %s | object %d/%d (%s), viewpoint %zu/%zu (%s)",
+          static_cast<long long>(images_done), static_cast<long long>(total_images),
+          DurationText(t_s).c_str(), DurationText(eta_s).c_str(), obj + 1, num_objects,
+          target.label.c_str(), v + 1, viewpoints.size(), view.name.c_str());
+      progress.Update(line);
     }
 
     nlohmann::json object_json = {{"object", target.label},
@@ -704,9 +716,13 @@ void Run(BenchMatchersArgs args) {
         seg[condition].push_back(s);
       }
     }
-    std::fprintf(stderr, "[bench matchers] object %d/%d (%s): segmentation done, %.0f s\n", obj + 1,
-                 num_objects, target.label.c_str(), SecondsSince(t_start));
+    progress.Detail("object " + std::to_string(obj + 1) + "/" + std::to_string(num_objects) + " (" +
+                    target.label + "): segmentation done, " + DurationText(SecondsSince(t_start)));
   }
+  // Skipped objects and unreachable viewpoints count as done: the last line is complete.
+  progress.Update(std::to_string(total_images) + "/" + std::to_string(total_images) +
+                  " images, elapsed " + DurationText(SecondsSince(t_start)) + ", ETA 0 s");
+  progress.Finish();
   const double elapsed_s = SecondsSince(t_start);
 
   // --- Tables ---
@@ -945,6 +961,8 @@ void RegisterBenchMatchers(CLI::App& bench) {
           "point (each row sets its detector, matcher and RANSAC), servo.segmenter "
           "the segmentation table's, world the rendered scenes'; written to "
           "OUT/config.yaml");
+  cmd->add_flag("--quiet", args->quiet, "No progress lines (the tables are still printed)");
+  cmd->add_flag("--verbose", args->verbose, "Also a line per object's segmentation trials");
   cmd->callback([args] { Run(*args); });
 }
 

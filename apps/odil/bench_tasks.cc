@@ -267,19 +267,6 @@ std::string MethodLabel(const std::string& method) {
   return method;
 }
 
-std::string Duration(double s) {
-  char b[32];
-  if (!std::isfinite(s) || s < 0) return "?";
-  if (s < 90) {
-    std::snprintf(b, sizeof(b), "%.0f s", s);
-  } else if (s < 5400) {
-    std::snprintf(b, sizeof(b), "%dm%02ds", static_cast<int>(s) / 60, static_cast<int>(s) % 60);
-  } else {
-    std::snprintf(b, sizeof(b), "%dh%02dm", static_cast<int>(s) / 3600, static_cast<int>(s) % 3600 / 60);
-  }
-  return b;
-}
-
 // --- Set-up ----------------------------------------------------------------------------------
 
 Manifest ManifestFromArgs(const BenchTasksArgs& args) {
@@ -427,7 +414,7 @@ std::map<std::string, std::string> EnsureDemos(const fs::path& out, const Manife
     }
     demo::SaveDemonstration(recorded.demonstration, dir, /*force=*/true);
     log.Line("demo " + name + ": recorded in " +
-             Duration(std::chrono::duration<double>(Clock::now() - t0).count()));
+             DurationText(std::chrono::duration<double>(Clock::now() - t0).count()));
   }
   return failed;
 }
@@ -609,7 +596,7 @@ ScheduleStats RunTrials(const fs::path& out, const std::vector<TrialId>& pending
     std::string detail = ok ? "success" : "failure";
     if (!ok) detail += " (" + r->value("failure_stage", std::string()) + ")";
     std::snprintf(buffer, sizeof(buffer), "%d/%d trials, %d ok, elapsed %s, ETA %s, %.0f trials/h | %s: %s",
-                  done, total, successes, Duration(t).c_str(), Duration(eta).c_str(),
+                  done, total, successes, DurationText(t).c_str(), DurationText(eta).c_str(),
                   t > 0 ? 3600.0 * done / t : 0.0, child.id.Key().c_str(), detail.c_str());
     progress.Update(buffer);
   }

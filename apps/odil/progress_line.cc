@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdio>
 
 namespace odil::app {
@@ -44,6 +45,20 @@ void ProgressLine::Finish() const {
     std::fputc('\n', stderr);
     pending_ = false;
   }
+}
+
+std::string DurationText(double s) {
+  char b[32];
+  if (!std::isfinite(s) || s < 0) return "?";
+  if (s < 90) {
+    std::snprintf(b, sizeof(b), "%.0f s", s);
+  } else if (s < 5400) {
+    std::snprintf(b, sizeof(b), "%dm%02ds", static_cast<int>(s) / 60, static_cast<int>(s) % 60);
+  } else {
+    std::snprintf(b, sizeof(b), "%dh%02dm", static_cast<int>(s) / 3600,
+                  static_cast<int>(s) % 3600 / 60);
+  }
+  return b;
 }
 
 }  // namespace odil::app

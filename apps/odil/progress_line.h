@@ -36,4 +36,7 @@ class ProgressLine {
   std::chrono::steady_clock::time_point start_;
 };
 
+/// "42 s", "12m05s", "2h03m"; "?" for a negative or non-finite duration (an unknown ETA).
+std::string DurationText(double seconds);
+
 }  // namespace odil::app

@@ -18,6 +18,13 @@ OUT="$WORK/bench"
 "$ODIL" bench matchers --quick "${LEARNED[@]}" --out "$OUT" > "$WORK/log.txt" \
   2> "$WORK/progress.txt"
 grep -q "odil bench matchers --quick" "$WORK/log.txt" || fail "the command line is not printed"
+# Progress on stderr: not a terminal, so plain lines (no carriage returns) with done/total,
+# elapsed and ETA, the last one complete.
+grep -q $'\r' "$WORK/progress.txt" && fail "progress into a file has carriage returns"
+grep -Eq '^\[bench matchers\] [0-9]+/[0-9]+ images, elapsed [0-9].*, ETA ' "$WORK/progress.txt" ||
+  fail "no progress line with done/total, elapsed and ETA: $(head -3 "$WORK/progress.txt")"
+last=$(grep -Eo '^\[bench matchers\] [0-9]+/[0-9]+ images' "$WORK/progress.txt" | tail -1 | grep -Eo '[0-9]+/[0-9]+')
+[ "${last%/*}" = "${last#*/}" ] || fail "the last progress line is not complete: $last"
 ROW_NAMES=("SIFT+MNN/ratio" "ORB+MNN/ratio" "AKAZE+MNN/ratio")
 if [ "$ROWS" = 10 ]; then
   ROW_NAMES+=("XFeat+MNN" "XFeat+LighterGlue")
@@ -33,7 +40,7 @@ done
 for scene in "alone" "2 other objects" "2 other + 1 similar"; do
   grep -q "| $scene " "$WORK/log.txt" || fail "no segmentation row '$scene'"
 done
-grep -q "\[bench matchers\] object 2/2" "$WORK/progress.txt" || fail "no progress lines on stderr"
+grep -q " | object 2/2 (" "$WORK/progress.txt" || fail "no per-object progress on stderr"
 [ -s "$OUT/results.md" ] || fail "results.md missing"
 [ -s "$OUT/results.json" ] || fail "results.json missing"
 python3 - "$OUT/results.json" "$ROWS" <<'PY'
