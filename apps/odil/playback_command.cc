@@ -4,6 +4,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -59,17 +60,56 @@ std::string SourceString(const playback::Recording& recording, const char* key,
   return it->get<std::string>();
 }
 
+/// How the recorded servo ended (the recording's `outcome`, written by trial::RunTrial).
+struct LiveOutcome {
+  bool converged = false;
+  std::optional<geometry::Pose> X_RBt;
+};
+
+/// Reads and checks `outcome` before anything runs: a hand-edited or foreign recording gets an
+/// error naming the field, not a JSON library exception after the playback.
+LiveOutcome ReadLiveOutcome(const playback::Recording& recording, const std::string& dir) {
+  const std::string where = dir + "/recording.json: outcome";
+  const json& o = recording.outcome;
+  LiveOutcome live;
+  if (!o.is_object()) throw config::ConfigError(where + ": expected an object");
+  if (o.contains("converged")) {
+    if (!o["converged"].is_boolean()) {
+      throw config::ConfigError(where + ".converged: expected true or false");
+    }
+    live.converged = o["converged"].get<bool>();
+  }
+  if (!o.contains("X_RBt")) return live;
+  const json& x = o["X_RBt"];
+  auto numbers = [&](const char* key, std::size_t n) {
+    const bool ok = x.is_object() && x.contains(key) && x[key].is_array() && x[key].size() == n &&
+                    std::all_of(x[key].begin(), x[key].end(), [](const json& v) {
+                      return v.is_number() && std::isfinite(v.get<double>());
+                    });
+    if (!ok) {
+      throw config::ConfigError(where + ".X_RBt." + key + ": expected " + std::to_string(n) +
+                                " finite numbers");
+    }
+    return x[key];
+  };
+  const json& t = numbers("xyz", 3);
+  const json& q = numbers("quat_xyzw", 4);
+  const Eigen::Quaterniond rotation(q[3].get<double>(), q[0].get<double>(), q[1].get<double>(),
+                                    q[2].get<double>());
+  if (std::abs(rotation.norm() - 1.0) > 1e-9) {
+    throw config::ConfigError(where + ".X_RBt.quat_xyzw: not a unit quaternion");
+  }
+  live.X_RBt = geometry::Pose(
+      rotation, Eigen::Vector3d(t[0].get<double>(), t[1].get<double>(), t[2].get<double>()));
+  return live;
+}
+
 /// Position (m) and angle (rad) between the live and the replayed final bottleneck estimate.
-std::pair<double, double> EstimateDifference(const json& live,
+std::pair<double, double> EstimateDifference(const LiveOutcome& live,
                                              const std::optional<geometry::Pose>& now) {
-  if (!now || !live.contains("X_RBt")) return {NAN, NAN};
-  const json& x = live["X_RBt"];
-  const Eigen::Vector3d t(x["xyz"][0].get<double>(), x["xyz"][1].get<double>(),
-                          x["xyz"][2].get<double>());
-  const Eigen::Quaterniond q(x["quat_xyzw"][3].get<double>(), x["quat_xyzw"][0].get<double>(),
-                             x["quat_xyzw"][1].get<double>(), x["quat_xyzw"][2].get<double>());
-  const geometry::Pose X_live(q, t);
-  return {geometry::TranslationDistance(X_live, *now), geometry::RotationDistance(X_live, *now)};
+  if (!now || !live.X_RBt) return {NAN, NAN};
+  return {geometry::TranslationDistance(*live.X_RBt, *now),
+          geometry::RotationDistance(*live.X_RBt, *now)};
 }
 
 void RunPlayback(const PlaybackArgs& args) {
@@ -81,6 +121,7 @@ void RunPlayback(const PlaybackArgs& args) {
   std::unique_ptr<config::OutputDir> out;
   if (!args.out.empty()) out = std::make_unique<config::OutputDir>(args.out, args.force);
   const playback::Recording recording = playback::LoadRecording(dir);
+  const LiveOutcome live = ReadLiveOutcome(recording, dir.string());
   const std::string demo_path =
       args.demo.empty() ? SourceString(recording, "demo", dir.string()) : args.demo;
   const demo::Demonstration demo = demo::LoadDemonstration(demo_path);
@@ -116,8 +157,7 @@ void RunPlayback(const PlaybackArgs& args) {
   const servo::ServoRunResult result = servo::RunServo(*servo, robot, global, wrist, run_options);
   const playback::PlaybackComparison c =
       playback::ComparePlayback(recording, robot, args.tolerance_rad);
-  const bool live_converged = recording.outcome.value("converged", false);
-  const auto [dt_m, dr_rad] = EstimateDifference(recording.outcome, result.X_RBt);
+  const auto [dt_m, dr_rad] = EstimateDifference(live, result.X_RBt);
   const double wall_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
@@ -156,7 +196,7 @@ void RunPlayback(const PlaybackArgs& args) {
       dir.string().c_str(), c.periods_played, c.periods_recorded, c.joint_commands_compared,
       c.max_joint_deviation_rad, global.missing() + wrist.missing(),
       global.Unused() + wrist.Unused(), wall_s);
-  std::printf("  servo: live %s, playback %s%s\n", live_converged ? "converged" : "failed",
+  std::printf("  servo: live %s, playback %s%s\n", live.converged ? "converged" : "failed",
               result.converged ? "converged" : ("failed: " + result.failure_reason).c_str(),
               std::isfinite(dt_m)
                   ? (", final estimates differ by " + std::to_string(dt_m * 1e3).substr(0, 6) +

@@ -81,6 +81,14 @@ expect_fail "not valid JSON" "$ODIL" playback --recording "$BAD" --quiet
 rm -rf "$BAD"; cp -r "$REC" "$BAD"
 rm "$BAD/$(python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['periods'][3]['frames'][0]['rgb'])" "$REC/recording.json")"
 expect_fail "does not exist" "$ODIL" playback --recording "$BAD" --quiet
+rm -rf "$BAD"; cp -r "$REC" "$BAD"
+python3 - "$BAD/recording.json" <<'PY'
+import json, sys
+rec = json.load(open(sys.argv[1]))
+rec['outcome']['X_RBt'] = {'xyz': [0, 0], 'quat_xyzw': [0, 0, 0, 1]}
+json.dump(rec, open(sys.argv[1], 'w'))
+PY
+expect_fail "outcome.X_RBt.xyz: expected 3 finite numbers" "$ODIL" playback --recording "$BAD" --quiet
 expect_fail "does not exist" "$ODIL" playback --recording "$REC" --demo "$WORK/nodemo" --quiet
 before=$(ls -l "$OUT" | md5sum)
 expect_fail "not empty" "$ODIL" playback --recording "$REC" --out "$OUT" --quiet
