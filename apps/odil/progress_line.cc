@@ -19,8 +19,14 @@ double ProgressLine::elapsed_s() const {
 
 void ProgressLine::Line(const std::string& text) const {
   if (level_ == kQuiet) return;
-  Finish();
-  std::fprintf(stderr, "%s%s\n", prefix_.c_str(), text.c_str());
+  if (pending_) {
+    // The line goes where the status line was, and the status line comes back below it: lines
+    // scroll up while the status stays at the bottom.
+    std::fprintf(stderr, "\r\033[2K%s%s\n%s%s", prefix_.c_str(), text.c_str(), prefix_.c_str(),
+                 status_.c_str());
+  } else {
+    std::fprintf(stderr, "%s%s\n", prefix_.c_str(), text.c_str());
+  }
   std::fflush(stderr);
 }
 
@@ -34,6 +40,7 @@ void ProgressLine::Update(const std::string& text) const {
     // \r + erase line: the status stays one line however often it changes.
     std::fprintf(stderr, "\r\033[2K%s%s", prefix_.c_str(), text.c_str());
     pending_ = true;
+    status_ = text;
   } else {
     std::fprintf(stderr, "%s%s\n", prefix_.c_str(), text.c_str());
   }

@@ -16,16 +16,19 @@ class ProgressLine {
   /// `prefix` starts every line, e.g. "[bench tasks] ".
   ProgressLine(Level level, std::string prefix);
 
-  /// A line that stays (clears a pending status line first). Nothing when quiet.
+  /// A line that stays; on a terminal it goes above the status line, which stays at the
+  /// bottom. Nothing when quiet.
   void Line(const std::string& text) const;
   /// A line only --verbose shows.
   void Detail(const std::string& text) const;
   /// The status line: rewritten in place on a terminal, a plain line otherwise.
   void Update(const std::string& text) const;
-  /// Ends the status line (a newline on a terminal if one is pending).
+  /// Ends the status line: it stays as the last line (a newline on a terminal if one is
+  /// pending), and later lines go below it.
   void Finish() const;
 
   bool on_terminal() const { return tty_; }
+  Level level() const { return level_; }
   double elapsed_s() const;
 
  private:
@@ -33,6 +36,7 @@ class ProgressLine {
   std::string prefix_;
   bool tty_ = false;
   mutable bool pending_ = false;
+  mutable std::string status_;  ///< The pending status line's text (terminal only).
   std::chrono::steady_clock::time_point start_;
 };
 

@@ -5,7 +5,6 @@
 #include <nlohmann/json.hpp>
 
 #include <atomic>
-#include <chrono>
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
@@ -23,6 +22,7 @@
 #include "odil/tasks/task_spec.h"
 #include "odil/trial/trial.h"
 #include "odil/trial/trial_config.h"
+#include "progress_line.h"
 #include "run_output.h"
 
 namespace odil::app {
@@ -49,21 +49,105 @@ class InterruptGuard {
   void (*previous_)(int) = SIG_DFL;
 };
 
-double SecondsSince(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+ProgressLine::Level LevelOf(bool quiet, bool verbose) {
+  return quiet ? ProgressLine::kQuiet : verbose ? ProgressLine::kVerbose : ProgressLine::kNormal;
 }
 
-/// Progress on stderr: one line per event, prefixed with the elapsed wall time.
+/// Progress on stderr: a line per event, prefixed with the elapsed wall time.
 class Progress {
  public:
-  explicit Progress(bool quiet) : quiet_(quiet), start_(std::chrono::steady_clock::now()) {}
+  Progress(ProgressLine::Level level, const char* prefix) : line_(level, prefix) {}
+  // One status line per process: a copy would not know about the other's pending line.
+  Progress(const Progress&) = delete;
+  Progress& operator=(const Progress&) = delete;
+  /// A callable for the trial and the writers that refers to this one.
+  std::function<void(const std::string&)> Callback() const {
+    return [this](const std::string& what) { (*this)(what); };
+  }
   void operator()(const std::string& what) const {
-    if (!quiet_) std::fprintf(stderr, "[%6.1f s] %s\n", SecondsSince(start_), what.c_str());
+    line_.Line("[" + ElapsedText(line_.elapsed_s()) + "] " + what);
+  }
+  const ProgressLine& line() const { return line_; }
+
+  static std::string ElapsedText(double s) {
+    char b[32];
+    std::snprintf(b, sizeof(b), "%6.1f s", s);
+    return b;
   }
 
  private:
-  bool quiet_;
-  std::chrono::steady_clock::time_point start_;
+  ProgressLine line_;
+};
+
+/// `odil run`'s status line from the trial's per-period status: the phase, robot time against
+/// its bound (the servo's timeout, the replay's duration), the servo's own error, elapsed wall
+/// time and the ETA. The replay's ETA is its remaining robot time at the wall rate measured so
+/// far in the replay; the servo's length is not known in advance, so its ETA is a bound (the
+/// time to its timeout at the servo's measured rate, "≤"). On a terminal the line is
+/// rewritten at most 10 times a second; in a log, a line every 5 s and on every stage change.
+/// --verbose adds a line per control period.
+class RunStatus {
+ public:
+  explicit RunStatus(const Progress& progress) : progress_(progress) {}
+
+  void operator()(const trial::TrialStatus& s) {
+    using Phase = trial::TrialStatus::Phase;
+    const double now_s = progress_.line().elapsed_s();
+    const bool new_phase = !started_ || s.phase != phase_;
+    if (new_phase) {
+      phase_ = s.phase;
+      phase_start_wall_s_ = now_s;
+      phase_start_robot_s_ = s.t_s;
+      started_ = true;
+    }
+    const bool stage_changed = s.phase == Phase::kServo && s.stage != stage_;
+    stage_ = s.stage;
+    const std::string text = Text(s, now_s);
+    const ProgressLine& line = progress_.line();
+    line.Detail("[" + Progress::ElapsedText(now_s) + "] " + text);
+    // In a log, --verbose's per-period lines already say it all.
+    if (!line.on_terminal() && line.level() == ProgressLine::kVerbose) return;
+    const double min_gap_s = line.on_terminal() ? 0.1 : 5.0;
+    if (new_phase || stage_changed || now_s - last_update_s_ >= min_gap_s) {
+      progress_.line().Update(text);
+      last_update_s_ = now_s;
+    }
+  }
+
+ private:
+  std::string Text(const trial::TrialStatus& s, double now_s) const {
+    using Phase = trial::TrialStatus::Phase;
+    // The wall rate from the phase's first status on (set-up and the first step excluded);
+    // unknown ("?") until robot time has advanced.
+    const double robot_s = s.t_s - phase_start_robot_s_;
+    const double wall_per_robot_s = robot_s > 0.0 ? (now_s - phase_start_wall_s_) / robot_s : -1.0;
+    const double eta_s = wall_per_robot_s >= 0.0 ? wall_per_robot_s * (s.bound_s - s.t_s) : -1.0;
+    const bool servo_done = s.stage == servo::Stage::kConverged || s.stage == servo::Stage::kFailed;
+    char b[256];
+    if (s.phase == Phase::kServo) {
+      std::snprintf(b, sizeof(b),
+                    "servo %-9s t %5.1f/%.0f s  error %6.1f mm %5.2f deg  inliers %3d/%-3d  "
+                    "step %4.0f ms  elapsed %s%s%s",
+                    servo::ToString(s.stage), s.t_s, s.bound_s, 1e3 * s.error_m,
+                    s.error_rad * 180.0 / M_PI, s.wrist_inliers, s.wrist_matches, s.compute_ms,
+                    DurationText(now_s).c_str(), servo_done ? "" : "  ETA <= ",
+                    servo_done ? "" : DurationText(eta_s).c_str());
+    } else {
+      const double percent = s.bound_s > 0.0 ? 100.0 * s.t_s / s.bound_s : 100.0;
+      std::snprintf(b, sizeof(b), "replay t %5.1f/%.1f s (%3.0f%%)  elapsed %s  ETA %s", s.t_s,
+                    s.bound_s, percent, DurationText(now_s).c_str(),
+                    DurationText(eta_s).c_str());
+    }
+    return b;
+  }
+
+  const Progress& progress_;
+  bool started_ = false;
+  trial::TrialStatus::Phase phase_ = trial::TrialStatus::Phase::kServo;
+  servo::Stage stage_ = servo::Stage::kStage1;
+  double phase_start_wall_s_ = 0.0;
+  double phase_start_robot_s_ = 0.0;
+  double last_update_s_ = -1e9;
 };
 
 /// Fails fast (before a long run) if `dir` is a non-empty folder and --force was not given.
@@ -93,7 +177,7 @@ void RunDemo(const DemoArgs& args) {
   if (args.task.empty() == args.task_file.empty()) {
     throw std::runtime_error("give exactly one of --task NAME or --task-file FILE");
   }
-  const Progress progress(args.quiet);
+  const Progress progress(LevelOf(args.quiet, false), "");
   const tasks::TaskSpec task = tasks::LoadTask(args.task.empty() ? args.task_file : args.task);
   const trial::TrialOptions configured = LoadConfigOrDefaults(args.config);
   CheckOutput(args.out, args.force, "--out");
@@ -147,12 +231,13 @@ struct RunArgs {
   bool method_given = false;
   bool force = false;
   bool quiet = false;
+  bool verbose = false;
   bool video = false;
   bool record = false;
 };
 
 void RunRun(const RunArgs& args) {
-  const Progress progress(args.quiet);
+  const Progress progress(LevelOf(args.quiet, args.verbose), "");
   // Effective settings: the defaults, then --config FILE, then the flags given explicitly. The
   // file is read first so that a bad key fails at once.
   trial::TrialOptions options = LoadConfigOrDefaults(args.config);
@@ -169,16 +254,20 @@ void RunRun(const RunArgs& args) {
   }
   InterruptGuard interrupt;
   options.stop = &g_stop;
+  RunStatus status(progress);
+  options.on_status = [&status](const trial::TrialStatus& s) { status(s); };
   progress("run " + task.name + " with " + trial::ToString(options.method) + ", condition " +
            tasks::ToString(options.condition) + ", seed " + std::to_string(options.seed) +
            (args.config.empty() ? "" : ", config " + args.config) + " (Ctrl-C stops cleanly)");
-  const trial::TrialResult result = trial::RunTrial(demo, task, options, progress);
+  const trial::TrialResult result = trial::RunTrial(demo, task, options, progress.Callback());
+  options.on_status = nullptr;  // `status` is about to go; DumpTrialConfig copies options.
+  progress.line().Finish();
 
   RunFolderOptions folder;
   folder.demo_path = args.demo;
   folder.video = args.video;
   folder.config_yaml = trial::DumpTrialConfig(options);
-  WriteRunFolder(out.staging(), demo, result, folder, progress);
+  WriteRunFolder(out.staging(), demo, result, folder, progress.Callback());
   out.Commit();
   std::printf("%s: %s%s%s\n", args.out.c_str(),
               result.interrupted ? "INTERRUPTED (result.json marked incomplete)"
@@ -237,7 +326,9 @@ void RegisterTaskCommands(CLI::App& app) {
                   "Also record the servo's frames, joint states and commands into OUT/recording "
                   "for `odil playback` (docs/playback.md; ~2 MB per step)");
     cmd->add_flag("--force", args->force, "Replace an existing --out folder");
-    cmd->add_flag("--quiet", args->quiet, "No progress lines");
+    cmd->add_flag("--quiet", args->quiet, "No progress lines or status line");
+    cmd->add_flag("--verbose", args->verbose,
+                  "Also a line per control period (stage, error, inliers, compute time)");
     cmd->callback([args, seed, condition, method] {
       args->seed_given = seed->count() > 0;
       args->condition_given = condition->count() > 0;

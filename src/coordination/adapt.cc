@@ -128,6 +128,14 @@ class Adapter {
   bool AdaptSpan(const ActSpan& span, std::vector<TimedJoints>* waypoints);
   bool AdaptCartesian(const ActSpan& span, const std::vector<double>& times,
                       std::vector<TimedJoints>* waypoints);
+  struct TrackedStep {
+    kinematics::IkResult solution;
+    bool within_bound = false;
+    double step_rad = 0.0;   // Max over joints from the previous waypoint (if solved).
+    double bound_rad = 0.0;  // The branch-jump bound of this step.
+  };
+  TrackedStep TrackStep(Arm arm, const ArmJoints& q_previous, double t_previous_s,
+                        double t_s) const;
   kinematics::IkResult ContinueOnBranch(Arm arm, const ArmJoints& q_start,
                                         const Pose& X_RE_target) const;
   bool AdaptReplay(const ActSpan& span, const std::vector<double>& times,
@@ -483,73 +491,127 @@ bool Adapter::AdaptCartesian(const ActSpan& span, const std::vector<double>& tim
   const Arm arm = span.arm;
   const kinematics::IkSolver& ik = context_.ik(arm);
   const ArmJoints q_now = timeline(arm).end_q();
-  ArmJoints q_demo_previous = DemoJointsAt(demo_, arm, times.front());
-  ArmJoints q_previous = q_now;
-  for (size_t i = 0; i < times.size(); ++i) {
-    const ArmJoints q_demo = DemoJointsAt(demo_, arm, times[i]);
-    const Pose X_RE = dX_RO_ * model(arm).TcpPose(q_demo);  // Eq. 1 applied to the EE path.
-    std::vector<ArmJoints> seeds;
-    if (i == 0) {
-      // At the first pose already (the servo arm at the test bottleneck): keep the arm's
-      // branch. Elsewhere the demo's configuration is the natural branch; try both.
-      const Pose X_RE_now = model(arm).TcpPose(q_now);
-      const bool at_start =
-          geometry::TranslationDistance(X_RE_now, X_RE) < options_.at_pose_tolerance_m &&
-          geometry::RotationDistance(X_RE_now, X_RE) < options_.at_pose_tolerance_rad;
-      seeds =
-          at_start ? std::vector<ArmJoints>{q_now, q_demo} : std::vector<ArmJoints>{q_demo, q_now};
-    } else {
-      seeds = {q_previous + (q_demo - q_demo_previous)};
-    }
-    kinematics::IkResult solution;
-    const double bound = options_.max_joint_step_rad +
-                         options_.branch_step_ratio * MaxAbs(q_demo - q_demo_previous);
-    auto within_bound = [&](const kinematics::IkResult& r) {
-      return r.ok() && (i == 0 || MaxAbs(r.q - q_previous) <= bound);
-    };
+  // --- The first waypoint: keep the arm's branch if it is there, else the demo's. ---
+  const ArmJoints q_demo_first = DemoJointsAt(demo_, arm, times.front());
+  const Pose X_RE_first = dX_RO_ * model(arm).TcpPose(q_demo_first);  // Eq. 1 on the EE path.
+  {
+    // At the first pose already (the servo arm at the test bottleneck): keep the arm's
+    // branch. Elsewhere the demo's configuration is the natural branch; try both.
+    const Pose X_RE_now = model(arm).TcpPose(q_now);
+    const bool at_start =
+        geometry::TranslationDistance(X_RE_now, X_RE_first) < options_.at_pose_tolerance_m &&
+        geometry::RotationDistance(X_RE_now, X_RE_first) < options_.at_pose_tolerance_rad;
+    const std::vector<ArmJoints> seeds = at_start ? std::vector<ArmJoints>{q_now, q_demo_first}
+                                                  : std::vector<ArmJoints>{q_demo_first, q_now};
     // First from the seeds alone (no random restarts: a restart lands on whichever branch it
-    // finds), then, if that fails or jumps, by a damped continuation from the previous
-    // solution, which cannot leave the branch. Near the wrist singularity (q6 ≈ 0) the exact
-    // solve from the seed can diverge although a nearby solution on the branch exists.
+    // finds), then with restarts: any branch will do for the first waypoint.
     kinematics::IkOptions local = options_.ik;
     local.max_restarts = 0;
+    kinematics::IkResult solution;
     for (const ArmJoints& seed : seeds) {
-      solution = ik.Solve(X_RE, seed, local);
-      if (within_bound(solution)) break;
+      solution = ik.Solve(X_RE_first, seed, local);
+      if (solution.ok()) break;
     }
-    if (!within_bound(solution) && i > 0) {
-      const kinematics::IkResult continued = ContinueOnBranch(arm, q_previous, X_RE);
-      if (within_bound(continued)) solution = continued;
+    for (size_t k = 0; !solution.ok() && k < seeds.size(); ++k) {
+      solution = ik.Solve(X_RE_first, seeds[k], options_.ik);
     }
-    if (!within_bound(solution) && i == 0) {
-      for (const ArmJoints& seed : seeds) {
-        solution = ik.Solve(X_RE, seed, options_.ik);  // With restarts: any branch will do.
-        if (solution.ok()) break;
+    if (!solution.ok()) {
+      std::ostringstream os;
+      os << ArmName(arm) << " arm act at demo t = " << times.front()
+         << " s, X_RE' = dX_RO X_RE at " << Describe(X_RE_first) << ": IK "
+         << kinematics::ToString(solution.status) << ": " << solution.message;
+      return Fail(AdaptStatus::kIkFailed, arm, times.front(), X_RE_first, os.str());
+    }
+    waypoints->push_back({0.0, times.front(), solution.q});
+  }
+  // --- Then every demo sample, tracked from the previous solution. ---
+  for (size_t i = 1; i < times.size(); ++i) {
+    const TimedJoints previous = waypoints->back();
+    const TrackedStep whole = TrackStep(arm, previous.q_rad, previous.demo_t_s, times[i]);
+    TrackedStep step = whole;
+    std::vector<TimedJoints> sub_waypoints;
+    if (!step.within_bound) {
+      // A continuous but fast swing (near a singularity: the adapted path passes it on another
+      // side than the demo, and two joints turn against each other) shrinks when the demo step
+      // is divided; a branch flip does not, one part keeps the whole jump. The parts become
+      // waypoints, and the block's time scaling slows the act for the velocity limits.
+      for (int parts = 2; parts <= options_.max_step_subdivision && !step.within_bound;
+           parts *= 2) {
+        sub_waypoints.clear();
+        TimedJoints from = previous;
+        bool all_within = true;
+        for (int k = 1; k <= parts && all_within; ++k) {
+          const double t = previous.demo_t_s + (times[i] - previous.demo_t_s) * k / parts;
+          const TrackedStep part = TrackStep(arm, from.q_rad, from.demo_t_s, t);
+          all_within = part.within_bound;
+          from = {0.0, t, part.solution.q};
+          sub_waypoints.push_back(from);
+          if (k == parts) step = part;
+        }
+        if (!all_within) step.within_bound = false;
       }
+      // Refused: the whole step's failure is the one to report (a part can fail otherwise,
+      // e.g. IK at a part of a path that leaves the workspace).
+      if (!step.within_bound) step = whole;
     }
+    const ArmJoints q_demo = DemoJointsAt(demo_, arm, times[i]);
+    const Pose X_RE = dX_RO_ * model(arm).TcpPose(q_demo);
     std::ostringstream where;
     where << ArmName(arm) << " arm act at demo t = " << times[i] << " s, X_RE' = dX_RO X_RE at "
           << Describe(X_RE);
-    if (!solution.ok()) {
-      return Fail(
-          AdaptStatus::kIkFailed, arm, times[i], X_RE,
-          where.str() + ": IK " + kinematics::ToString(solution.status) + ": " + solution.message);
+    if (!step.solution.ok()) {
+      return Fail(AdaptStatus::kIkFailed, arm, times[i], X_RE,
+                  where.str() + ": IK " + kinematics::ToString(step.solution.status) + ": " +
+                      step.solution.message);
     }
-    if (i > 0) {
-      const double step = MaxAbs(solution.q - q_previous);
-      if (step > bound) {
-        std::ostringstream os;
-        os << where.str() << ": the IK solution is " << step
-           << " rad (max over joints) from the previous waypoint, bound " << bound
-           << " rad: refusing a branch jump";
-        return Fail(AdaptStatus::kBranchJump, arm, times[i], X_RE, os.str());
-      }
+    if (!step.within_bound) {
+      std::ostringstream os;
+      os << where.str() << ": the IK solution is " << step.step_rad
+         << " rad (max over joints) from the previous waypoint, bound " << step.bound_rad
+         << " rad, also with the demo step divided in up to " << options_.max_step_subdivision
+         << ": refusing a branch jump";
+      return Fail(AdaptStatus::kBranchJump, arm, times[i], X_RE, os.str());
     }
-    waypoints->push_back({0.0, times[i], solution.q});
-    q_previous = solution.q;
-    q_demo_previous = q_demo;
+    if (sub_waypoints.empty()) {
+      waypoints->push_back({0.0, times[i], step.solution.q});
+    } else {
+      waypoints->insert(waypoints->end(), sub_waypoints.begin(), sub_waypoints.end());
+    }
   }
   return true;
+}
+
+// One tracking step of a Cartesian act: the pose dX_RO FK(q_demo(t_s)) solved from the previous
+// solution moved by the demo's own joint step and the redundancy pull. First by the exact IK from
+// that seed (no restarts: a restart lands on whichever branch it finds), then, if that fails or
+// jumps, by a damped continuation from the previous solution, which cannot leave the branch.
+// Near the wrist singularity (q6 ≈ 0) the exact solve can diverge although a nearby solution on
+// the branch exists.
+Adapter::TrackedStep Adapter::TrackStep(Arm arm, const ArmJoints& q_previous,
+                                        double t_previous_s, double t_s) const {
+  const kinematics::IkSolver& ik = context_.ik(arm);
+  const ArmJoints q_demo_previous = DemoJointsAt(demo_, arm, t_previous_s);
+  const ArmJoints q_demo = DemoJointsAt(demo_, arm, t_s);
+  const Pose X_RE = dX_RO_ * model(arm).TcpPose(q_demo);
+  const ArmJoints pull = (options_.redundancy_pull * (q_demo_previous - q_previous))
+                             .cwiseMax(-options_.redundancy_pull_max_rad)
+                             .cwiseMin(options_.redundancy_pull_max_rad);
+  TrackedStep step;
+  step.bound_rad = options_.max_joint_step_rad +
+                   options_.branch_step_ratio * MaxAbs(q_demo - q_demo_previous);
+  auto within_bound = [&](const kinematics::IkResult& r) {
+    return r.ok() && MaxAbs(r.q - q_previous) <= step.bound_rad;
+  };
+  kinematics::IkOptions local = options_.ik;
+  local.max_restarts = 0;
+  step.solution = ik.Solve(X_RE, q_previous + (q_demo - q_demo_previous) + pull, local);
+  if (!within_bound(step.solution)) {
+    const kinematics::IkResult continued = ContinueOnBranch(arm, q_previous, X_RE);
+    if (within_bound(continued)) step.solution = continued;
+  }
+  step.within_bound = within_bound(step.solution);
+  if (step.solution.ok()) step.step_rad = MaxAbs(step.solution.q - q_previous);
+  return step;
 }
 
 // Damped least squares from q_start towards X_RE_target, every iteration a small joint step, so
@@ -775,6 +837,13 @@ void AdaptOptions::Validate() const {
           "branch_step_ratio must be finite and >= 1 (an adapted step may match the demo's)");
   require(std::isfinite(max_joint_step_rad) && max_joint_step_rad > 0.0,
           "max_joint_step_rad must be finite and > 0 rad");
+  require(std::isfinite(redundancy_pull) && redundancy_pull >= 0.0 && redundancy_pull <= 1.0,
+          "redundancy_pull must be within [0, 1]");
+  require(std::isfinite(redundancy_pull_max_rad) && redundancy_pull_max_rad >= 0.0 &&
+              redundancy_pull_max_rad <= max_joint_step_rad,
+          "redundancy_pull_max_rad must be within [0, max_joint_step_rad]");
+  require(max_step_subdivision >= 1 && max_step_subdivision <= 64,
+          "max_step_subdivision must be within [1, 64]");
   require(std::isfinite(linear_step_m) && linear_step_m > 0.0,
           "linear_step_m must be finite and > 0 m");
   require(std::isfinite(linear_step_rad) && linear_step_rad > 0.0,

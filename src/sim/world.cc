@@ -39,6 +39,47 @@ CameraModel CameraModelByName(const std::string& name) {
   return m;
 }
 
+void CameraModel::Validate(const std::string& what) const {
+  if (!(width >= kMinImageSize && width <= kMaxImageSize)) {
+    throw config::ConfigError(what + ".width must be within [" + std::to_string(kMinImageSize) +
+                              ", " + std::to_string(kMaxImageSize) + "] px, got " +
+                              std::to_string(width));
+  }
+  if (!(height >= kMinImageSize && height <= kMaxImageSize)) {
+    throw config::ConfigError(what + ".height must be within [" + std::to_string(kMinImageSize) +
+                              ", " + std::to_string(kMaxImageSize) + "] px, got " +
+                              std::to_string(height));
+  }
+  if (!(fovy_deg > kMinFovyDeg && fovy_deg < kMaxFovyDeg)) {
+    throw config::ConfigError(what + ".fovy_deg must be within (1, 179) deg, got " +
+                              std::to_string(fovy_deg));
+  }
+  // The noise models name their own field ("DepthNoiseModel.max_range_m: ..."); say which
+  // camera's.
+  try {
+    depth_noise.Validate();
+  } catch (const std::invalid_argument& e) {
+    throw config::ConfigError(what + ".depth_noise: " + e.what());
+  }
+  try {
+    rgb_noise.Validate();
+  } catch (const std::invalid_argument& e) {
+    throw config::ConfigError(what + ".rgb_noise: " + e.what());
+  }
+}
+
+const CameraModel& CameraModels::ByName(const std::string& name) const {
+  if (name == "d415") return d415;
+  if (name == "d405") return d405;
+  throw std::invalid_argument("unknown camera model '" + name +
+                              "' (world.cameras has d415 and d405)");
+}
+
+void CameraModels::Validate() const {
+  d415.Validate("cameras.d415");
+  d405.Validate("cameras.d405");
+}
+
 void CalibrationError::Validate(const std::string& what) const {
   if (!(translation_m >= 0.0 && translation_m < 0.5)) {
     throw config::ConfigError(what + ".translation_m must be within [0, 0.5) m");
@@ -58,6 +99,7 @@ void WorldOptions::Validate() const {
   wrist_calibration_error.Validate("wrist_calibration_error");
   global_calibration_error.Validate("global_calibration_error");
   render.Validate();
+  cameras.Validate();
 }
 
 namespace {
@@ -122,7 +164,7 @@ World::World(robot::RobotDescription robot, SceneDescription scene, WorldOptions
     CameraSlot g;
     g.name = scene_.global_camera.name;
     g.mount = robot::CameraMount::kEyeToHand;
-    g.model = CameraModelByName(scene_.global_camera.model);
+    g.model = options_.cameras.ByName(scene_.global_camera.model);
     g.X_true = scene_.global_camera.X_RC;
     slots.push_back(g);
   }
@@ -132,7 +174,7 @@ World::World(robot::RobotDescription robot, SceneDescription scene, WorldOptions
       w.name = c.name;
       w.mount = robot::CameraMount::kEyeInHand;
       w.arm = arm.arm;
-      w.model = CameraModelByName(c.model);
+      w.model = options_.cameras.ByName(c.model);
       w.X_true = c.X_tcp_camera;
       slots.push_back(w);
     }

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -62,7 +63,8 @@ Sample At(const coordination::JointTrajectory& trajectory, robot::Arm arm, doubl
 /// tick the joint target is the trajectory one period ahead (the robot interpolates towards it
 /// over the period), the gripper command the current one.
 double Execute(robot::Robot& robot, const coordination::JointTrajectory& trajectory,
-               const std::atomic<bool>* stop) {
+               const std::atomic<bool>* stop,
+               const std::function<void(const TrialStatus&)>& on_status) {
   const double period_s = robot.control_period_s();
   const double t0_s = robot.ReadJointState().stamp_s;
   double t_s = 0.0;
@@ -85,6 +87,13 @@ double Execute(robot::Robot& robot, const coordination::JointTrajectory& traject
     }
     robot.WaitForNextPeriod();
     t_s += period_s;
+    if (on_status) {
+      TrialStatus status;
+      status.phase = TrialStatus::Phase::kExecute;
+      status.t_s = std::min(t_s, trajectory.duration_s());
+      status.bound_s = trajectory.duration_s();
+      on_status(status);
+    }
   }
   return robot.ReadJointState().stamp_s - t0_s;
 }
@@ -118,7 +127,35 @@ void FinishRecording(playback::Recorder& recorder, const tasks::TaskSpec& task,
   recorder.Finish(source, outcome);
 }
 
+/// "848x480, fx 447.28 fy 447.28 cx 423.5 cy 239.5" (px), for the mismatch message.
+std::string Describe(const camera::Intrinsics& K) {
+  char text[160];
+  std::snprintf(text, sizeof(text), "%dx%d, fx %.9g fy %.9g cx %.9g cy %.9g", K.width, K.height,
+                K.fx, K.fy, K.cx, K.cy);
+  return text;
+}
+
 }  // namespace
+
+void CheckCamerasMatchDemo(const demo::Demonstration& demo, const sim::World& world) {
+  auto check = [&](const char* which, const demo::BottleneckView& view, int index) {
+    const camera::Intrinsics& recorded = view.frame.intrinsics;
+    const camera::Intrinsics run = world.camera_intrinsics(index);
+    const auto near = [](double a, double b) { return std::abs(a - b) <= kIntrinsicsTolerancePx; };
+    if (recorded.width == run.width && recorded.height == run.height && near(recorded.fx, run.fx) &&
+        near(recorded.fy, run.fy) && near(recorded.cx, run.cx) && near(recorded.cy, run.cy)) {
+      return;
+    }
+    const std::string key = "world.cameras." + world.camera_model(index).name;
+    throw std::invalid_argument(
+        std::string("the ") + which + " camera '" + world.camera_name(index) + "' (" + key +
+        ") takes " + Describe(run) + " images but the demonstration's " + which + " view '" +
+        view.camera + "' is " + Describe(recorded) + "; the servo compares the two, so set " + key +
+        ".width, height and fovy_deg to the demo's (its config.yaml) or record a new demo");
+  };
+  check("global", demo.global, kGlobalCamera);
+  check("wrist", demo.wrist, kWristCamera);
+}
 
 const char* ToString(Method method) {
   switch (method) {
@@ -149,6 +186,20 @@ servo::BottleneckViews ViewsFromDemo(const demo::Demonstration& demo) {
   views.wrist_mask = demo.wrist.mask;
   views.X_ECw = demo.wrist.X_extrinsics;
   return views;
+}
+
+double ServoTimeout(const TrialOptions& options) {
+  switch (options.method) {
+    case Method::kOdil:
+      return options.servo.timeout_s;
+    case Method::kFgrIcp:
+      return options.fgr_icp.timeout_s;
+    case Method::kDinoBot:
+      return options.dinobot.timeout_s;
+    case Method::kRoboTap:
+      return options.robotap.timeout_s;
+  }
+  return options.servo.timeout_s;
 }
 
 std::unique_ptr<servo::VisualServo> MakeServo(const servo::BottleneckViews& views,
@@ -207,6 +258,8 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
   Pose X_RO_demo;  // The task object as the demo's world had it.
   std::unique_ptr<sim::World> world =
       tasks::MakeTestWorld(task, &result.placement, world_options, &X_RO_demo);
+  // Before anything moves: a camera that does not take the demo's images is a bad input.
+  CheckCamerasMatchDemo(demo, *world);
   const Pose X_RO_test = world->ObjectPose(task.task_object);
   const Pose X_RBt_true = tasks::TrueTestBottleneck(X_RO_demo, X_RO_test, demo.X_RB);
   const robot::Arm arm = task.servo_arm;
@@ -260,6 +313,19 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
           std::to_string(record.t_s).substr(0, 5) + " s" +
           (record.event.empty() ? "" : ": " + record.event));
       last_stage = record.stage;
+    }
+    if (options.on_status) {
+      TrialStatus status;
+      status.phase = TrialStatus::Phase::kServo;
+      status.t_s = record.t_s;
+      status.bound_s = ServoTimeout(options);
+      status.stage = record.stage;
+      status.error_m = record.error_translation_m;
+      status.error_rad = record.error_rotation_rad;
+      status.wrist_matches = record.wrist_matches;
+      status.wrist_inliers = record.wrist_inliers;
+      status.compute_ms = record.compute_ms;
+      options.on_status(status);
     }
     if (g != nullptr) last_global = g->rgb;
     if (w != nullptr) last_wrist = w->rgb;
@@ -318,7 +384,7 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
   }
   say("executing the adapted trajectory (" +
       std::to_string(adapted.trajectory.duration_s()).substr(0, 4) + " s)");
-  result.execution_s = Execute(robot, adapted.trajectory, options.stop);
+  result.execution_s = Execute(robot, adapted.trajectory, options.stop, options.on_status);
   if (options.stop != nullptr && options.stop->load()) {
     result.interrupted = true;
     result.failure_stage = "execute";

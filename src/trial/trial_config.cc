@@ -339,6 +339,49 @@ void Visit(Fields& f, sim::MjcfOptions& o) {
   f.Number("armature", o.armature, Ge(0.0), "kg m^2");
 }
 
+// Camera models (docs/camera.md). Ranges: the noise models' Validate() for single fields, plus an
+// upper bound where a larger value is no camera (a 1 m stereo baseline, a 100 px smoothing
+// kernel); max_range_m > min_range_m and the quantisation's step count stay in Validate().
+void Visit(Fields& f, camera::DepthNoiseModel& o) {
+  f.Flag("enabled", o.enabled);
+  f.Number("baseline_m", o.baseline_m, OpenClosed(0.0, 1.0), "m");
+  f.Number("subpixel_sigma_px", o.subpixel_sigma_px, Closed(0.0, 5.0),
+           "px, 0 = no disparity noise");
+  f.Number("correlated_fraction", o.correlated_fraction, Closed(0.0, 1.0),
+           "share of the disparity variance");
+  f.Number("correlation_length_px", o.correlation_length_px, Closed(0.5, 64.0), "px");
+  f.Number("min_range_m", o.min_range_m, Closed(0.0, 100.0), "m");
+  f.Number("max_range_m", o.max_range_m, OpenClosed(0.0, 100.0), "m, above min_range_m");
+  f.Number("quantization_m", o.quantization_m, Closed(0.0, 0.1), "m, 0 = none");
+  f.Flag("occlusion_shadow", o.occlusion_shadow);
+  f.Flag("left_invalid_band", o.left_invalid_band);
+  f.Number("edge_jump_px", o.edge_jump_px, OpenClosed(0.0, 1000.0), "px of disparity");
+  f.Integer("edge_width_px", o.edge_width_px, Closed(0, 32), "px");
+  f.Number("edge_dropout_prob", o.edge_dropout_prob, Closed(0.0, 1.0), "probability, 0 = none");
+  f.Number("hole_density_per_mpx", o.hole_density_per_mpx, Closed(0.0, 100000.0),
+           "holes per megapixel, 0 = none");
+  f.Integer("hole_max_radius_px", o.hole_max_radius_px, Closed(1, 100), "px");
+}
+
+void Visit(Fields& f, camera::RgbNoiseModel& o) {
+  f.Flag("enabled", o.enabled);
+  f.Number("read_sigma", o.read_sigma, Closed(0.0, 255.0), "8-bit grey levels, 0 = none");
+  f.Number("shot_gain", o.shot_gain, Closed(0.0, 255.0),
+           "8-bit grey levels (variance per level), 0 = none");
+}
+
+void Visit(Fields& f, sim::CameraModel& o) {
+  using M = sim::CameraModel;
+  f.Integer("width", o.width, Closed(M::kMinImageSize, M::kMaxImageSize), "px");
+  f.Integer("height", o.height, Closed(M::kMinImageSize, M::kMaxImageSize), "px");
+  f.Number("fovy_deg", o.fovy_deg, Open(M::kMinFovyDeg, M::kMaxFovyDeg),
+           "deg, vertical field of view");
+  f.Section(
+      "depth_noise", [&] { Visit(f, o.depth_noise); }, [&] { o.depth_noise.Validate(); });
+  f.Section(
+      "rgb_noise", [&] { Visit(f, o.rgb_noise); }, [&] { o.rgb_noise.Validate(); });
+}
+
 void Visit(Fields& f, sim::WorldOptions& o) {
   f.Number("control_period_s", o.control_period_s, Closed(0.005, 1.0), "s");
   f.Flag("sensor_noise", o.sensor_noise);
@@ -347,6 +390,12 @@ void Visit(Fields& f, sim::WorldOptions& o) {
   f.Section(
       "render", [&] { Visit(f, o.render); }, [&] { o.render.Validate(); });
   f.Section("mjcf", [&] { Visit(f, o.mjcf); });
+  // The models the scene (global camera: d415) and the robot description (wrist: d405) name.
+  // Size and field of view are single-field ranges; the noise sections run their Validate().
+  f.Section("cameras", [&] {
+    f.Section("d415", [&] { Visit(f, o.cameras.d415); });
+    f.Section("d405", [&] { Visit(f, o.cameras.d405); });
+  });
 }
 
 void Visit(Fields& f, estimation::BottleneckUkfOptions& o) {
@@ -743,6 +792,10 @@ void Visit(Fields& f, coordination::AdaptOptions& o) {
   f.Number("continuation_tolerance_rad", o.continuation_tolerance_rad, Open(0.0, 0.1), "rad");
   f.Number("branch_step_ratio", o.branch_step_ratio, Ge(1.0));
   f.Number("max_joint_step_rad", o.max_joint_step_rad, Gt(0.0), "rad");
+  f.Number("redundancy_pull", o.redundancy_pull, Closed(0.0, 1.0));
+  // Its bound (<= max_joint_step_rad) is checked by AdaptOptions::Validate().
+  f.Number("redundancy_pull_max_rad", o.redundancy_pull_max_rad, Ge(0.0), "rad");
+  f.Integer("max_step_subdivision", o.max_step_subdivision, Closed(1, 64));
   f.Number("linear_step_m", o.linear_step_m, Gt(0.0), "m");
   f.Number("linear_step_rad", o.linear_step_rad, Gt(0.0), "rad");
   f.Number("act_velocity_scale", o.act_velocity_scale, OpenClosed(0.0, 1.0));

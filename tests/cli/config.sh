@@ -33,6 +33,23 @@ expect_fail "'superglue' is not one of: mnn_ratio, xfeat_mnn, lighterglue" \
   "$ODIL" config show --config "$WORK/choice.yaml"
 expect_fail "$WORK/missing.yaml: cannot open" "$ODIL" config show --config "$WORK/missing.yaml"
 
+# --- camera models (world.cameras): every field in the dump with its unit, bad ones named --------
+grep -q "^  cameras:$" "$WORK/defaults.yaml" || fail "config show has no world.cameras"
+for model in d415 d405; do
+  grep -q "^    $model:$" "$WORK/defaults.yaml" || fail "config show has no world.cameras.$model"
+done
+grep -q "^      width: 848  # px, \[16, 8192\]$" "$WORK/defaults.yaml" || fail "world.cameras.d405.width"
+grep -q "^      fovy_deg: 42.5  # deg, vertical field of view, (1, 179)$" "$WORK/defaults.yaml" \
+  || fail "world.cameras.d415.fovy_deg"
+grep -q "^        subpixel_sigma_px: 0.08  # px" "$WORK/defaults.yaml" || fail "depth_noise.subpixel_sigma_px"
+grep -q "^        shot_gain: 0.07  # 8-bit" "$WORK/defaults.yaml" || fail "rgb_noise.shot_gain"
+printf 'world:\n  cameras:\n    d405:\n      width: -1\n' > "$WORK/camera_range.yaml"
+expect_fail "$WORK/camera_range.yaml: world.cameras.d405.width (line 4): -1 is out of range: expected [16, 8192] (px)" \
+  "$ODIL" config show --config "$WORK/camera_range.yaml"
+printf 'world:\n  cameras:\n    d405:\n      depth_noise:\n        sigma: 1\n' > "$WORK/camera_key.yaml"
+expect_fail "world.cameras.d405.depth_noise.sigma (line 5): unknown key 'sigma'" \
+  "$ODIL" config show --config "$WORK/camera_key.yaml"
+
 # --- demo and run write the config they used ---------------------------------------------------
 DEMO="$WORK/demo"
 "$ODIL" demo --task lift_rack --out "$DEMO" --quiet > "$WORK/demo.log"
@@ -40,6 +57,11 @@ cmp -s "$DEMO/config.yaml" "$WORK/defaults.yaml" || fail "demo wrote its config.
 # A bad config is refused before the trial runs and leaves no run folder behind.
 expect_fail "servo.law.lambda" "$ODIL" run --demo "$DEMO" --out "$WORK/bad_run" --config "$WORK/unknown.yaml" --quiet
 [ ! -e "$WORK/bad_run" ] || fail "a refused run left a folder"
+# A camera that does not take the demo's images (another size here) is refused, naming both.
+printf 'world:\n  cameras:\n    d405:\n      width: 424\n      height: 240\n' > "$WORK/small_wrist.yaml"
+expect_fail "the wrist camera 'wrist' (world.cameras.d405) takes 424x240" \
+  "$ODIL" run --demo "$DEMO" --out "$WORK/small_run" --config "$WORK/small_wrist.yaml" --quiet
+[ ! -e "$WORK/small_run" ] || fail "a refused camera left a run folder"
 
 # DINOBot keeps the runs short (~12 s each) and, using no global registration, is bit-exact
 # between runs: odil and fgr_icp go through Open3D's FGR/RANSAC on OpenMP threads, and their

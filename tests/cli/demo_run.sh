@@ -13,8 +13,19 @@ done
 grep -q "act-act" "$DEMO/demo.yaml" || fail "demo.yaml names the act-act paradigm"
 
 RUN="$WORK/run"
-"$ODIL" run --demo "$DEMO" --out "$RUN" --seed 1 --quiet > "$WORK/run.log" || true
-[ -s "$RUN/result.json" ] || fail "run wrote no result.json: $(cat "$WORK/run.log")"
+"$ODIL" run --demo "$DEMO" --out "$RUN" --seed 1 > "$WORK/run.log" 2> "$WORK/run.err" || true
+[ -s "$RUN/result.json" ] || fail "run wrote no result.json: $(cat "$WORK/run.log" "$WORK/run.err")"
+# Progress into a file: plain lines (no carriage return, no escape), events and status lines
+# with the phase, robot time against its bound, elapsed and ETA.
+if grep -q $'[\r\033]' "$WORK/run.err"; then fail "run progress in a log has terminal control codes"; fi
+grep -q '^\[ *[0-9.]* s\] set up: 4dof' "$WORK/run.err" || fail "no set-up line: $(cat "$WORK/run.err")"
+grep -Eq '^servo stage2 +t +[0-9.]+/60 s .*elapsed [0-9]+ s +ETA <= ' "$WORK/run.err" ||
+  fail "no stage-2 status line with ETA: $(cat "$WORK/run.err")"
+grep -Eq '^servo converged ' "$WORK/run.err" || fail "no converged status line"
+grep -Eq '^replay t +[0-9.]+/[0-9.]+ s \( *[0-9]+%\) +elapsed .* ETA ' "$WORK/run.err" ||
+  fail "no replay status line: $(cat "$WORK/run.err")"
+status_lines=$(grep -c '^servo ' "$WORK/run.err")
+[ "$status_lines" -le 30 ] || fail "a log gets a status line every 5 s and per stage, not $status_lines"
 [ -s "$RUN/steps.csv" ] || fail "run wrote no steps.csv"
 python3 - "$RUN/result.json" <<'PY'
 import json, sys
@@ -28,6 +39,19 @@ assert r['success'], (r['failure_stage'], r['failure_reason'])
 assert r['servo']['compute_time']['steps'] > 10
 print('run ok: servo error %.2f mm / %.3f deg' % (r['servo']['final_error_mm'], r['servo']['final_error_deg']))
 PY
+
+# On a terminal (script(1) gives one): the status line is rewritten in place; --verbose adds a
+# line per control period above it.
+if command -v script > /dev/null; then
+  script -qec "'$ODIL' run --demo '$DEMO' --out '$WORK/run_tty' --seed 1 --method fgr_icp --verbose" \
+    "$WORK/tty.log" > /dev/null || true
+  grep -aq $'\r\033\\[2Kservo ' "$WORK/tty.log" || fail "no status line rewritten in place on a terminal"
+  periods=$(grep -ao 's\] servo stage' "$WORK/tty.log" | wc -l)
+  [ "$periods" -ge 5 ] || fail "--verbose printed $periods per-period lines"
+  [ -s "$WORK/run_tty/result.json" ] || fail "the terminal run wrote no result.json"
+else
+  echo "skip: script(1) not found, terminal progress not checked"
+fi
 
 # An existing run folder is not overwritten without --force, and is left untouched.
 before=$(ls -l "$RUN" | md5sum)

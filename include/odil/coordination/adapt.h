@@ -84,6 +84,20 @@ struct AdaptOptions {
   /// rad: absolute part of the branch-jump bound (and the whole bound for straight-line moves,
   /// whose Cartesian steps are linear_step_m / linear_step_rad).
   double max_joint_step_rad = 0.1;
+  /// Redundancy pull of Cartesian acts: each waypoint's IK seed, the previous solution moved by
+  /// the demo's joint step, is moved a further this fraction of the previous solution's offset
+  /// from the demo's joints (at most redundancy_pull_max_rad per joint and waypoint). The 7-DoF arm can hold a pose with many elbow angles; the seed's
+  /// pose error is undone by IK, so what stays is a drift of the elbow towards the demo's
+  /// choice. Without it, an arm that starts an act on another elbow angle (the servo arm after
+  /// 3-VS, or a first waypoint solved away from the demo) keeps that angle and can run into a
+  /// wrist singularity the demo avoided (lift_rack seed 4: joint 5 crossing 0, a 0.5 rad step
+  /// refused as a branch jump). 0 disables; for dX_RO = I it has no effect (the solution is
+  /// the demo's).
+  double redundancy_pull = 0.2;
+  double redundancy_pull_max_rad = 0.05;
+  /// A tracking step that exceeds the branch-jump bound is tried again with the demo step
+  /// divided in 2, 4, ... up to this many parts (each part under the same bound); 1 disables.
+  int max_step_subdivision = 8;
   /// Straight-line key-pose moves are interpolated with at most this translation (m) and
   /// rotation (rad) between IK waypoints: small against max_joint_step_rad, and the TCP stays
   /// within 2e-5 m of the line between them, TOTG's blends included (measured in the tests).

@@ -25,16 +25,44 @@
 namespace odil::sim {
 
 /// A camera model: sensor resolution, field of view and noise (docs/camera.md for sources).
+/// The intrinsics of its images are camera::Intrinsics::FromFovY(width, height, fovy).
 struct CameraModel {
   std::string name;
-  int width = 0;
-  int height = 0;
-  double fovy_deg = 0.0;
+  int width = 0;   ///< px, [kMinImageSize, kMaxImageSize]; the MuJoCo camera renders this size.
+  int height = 0;  ///< px, same bounds.
+  double fovy_deg = 0.0;  ///< Vertical field of view (deg), in (1, 179).
   camera::DepthNoiseModel depth_noise;
   camera::RgbNoiseModel rgb_noise;
+
+  /// Bounds of width and height (px): below 16 px no feature detector finds anything; above
+  /// 8192 px MuJoCo's offscreen buffer (width x height x 4 bytes per pass) passes 256 MB.
+  static constexpr int kMinImageSize = 16;
+  static constexpr int kMaxImageSize = 8192;
+  static constexpr double kMinFovyDeg = 1.0;    ///< Exclusive: a pinhole needs 0 < fovy < 180.
+  static constexpr double kMaxFovyDeg = 179.0;  ///< Exclusive.
+
+  /// Throws config::ConfigError naming `what` (e.g. "cameras.d405") and the field, including
+  /// the noise models' own Validate() messages (e.g. "cameras.d405.depth_noise: ...").
+  void Validate(const std::string& what) const;
 };
-/// "d415" (global, 1280x720) or "d405" (wrist, 848x480); throws std::invalid_argument.
+/// The preset "d415" (global, 1280x720) or "d405" (wrist, 848x480), independent of any
+/// WorldOptions; throws std::invalid_argument naming the unknown model.
 CameraModel CameraModelByName(const std::string& name);
+
+/// The camera models a scene (global camera) and the robot description (wrist cameras) may name,
+/// by name. Defaults: the presets of CameraModelByName, so a world built without configuration
+/// has the paper's cameras; `world.cameras` in the config changes them (docs/config.md,
+/// docs/camera.md).
+struct CameraModels {
+  CameraModel d415 = CameraModelByName("d415");  ///< Global camera Cg (RealSense D415-like).
+  CameraModel d405 = CameraModelByName("d405");  ///< Wrist camera Cw (RealSense D405-like).
+
+  /// The model called `name` ("d415" or "d405"); throws std::invalid_argument naming an
+  /// unknown model and the known ones.
+  const CameraModel& ByName(const std::string& name) const;
+  /// Both models' Validate(), prefixed "cameras.d415" / "cameras.d405".
+  void Validate() const;
+};
 
 /// Error of the hand-eye calibration given to the controller: the calibrated extrinsics are
 /// the true ones composed with a fixed perturbation of exactly these magnitudes in random
@@ -55,6 +83,9 @@ struct WorldOptions {
   /// camera, the imprecision a quick hand-eye calibration leaves.
   CalibrationError wrist_calibration_error{0.003, 1.0 * M_PI / 180.0};
   CalibrationError global_calibration_error{0.01, 2.0 * M_PI / 180.0};
+  /// Resolution, field of view and noise of each camera model; every camera slot of the World
+  /// takes its model from here by the name its scene / robot description gives.
+  CameraModels cameras;
   void Validate() const;
 };
 
@@ -104,6 +135,7 @@ class World {
   robot::CameraMount camera_mount(int index) const;
   robot::Arm camera_arm(int index) const;
   camera::Intrinsics camera_intrinsics(int index) const;
+  /// The camera's model, as taken from options().cameras.
   const CameraModel& camera_model(int index) const;
   /// The calibrated (imprecise) extrinsics the controller is given: X_RC or X_EC.
   geometry::Pose calibrated_extrinsics(int index) const;

@@ -38,6 +38,24 @@ const char* ToString(Method method);
 /// "odil", "fgr_icp", "dinobot", "robotap"; throws std::invalid_argument otherwise.
 Method MethodFromString(const std::string& name);
 
+/// Where a running trial is, once per control period (TrialOptions::on_status).
+struct TrialStatus {
+  enum class Phase { kServo, kExecute };
+  Phase phase = Phase::kServo;
+  /// Robot time in this phase (s) and its bound: the servo's timeout, or the adapted
+  /// trajectory's duration. The servo usually ends well before its bound (converged).
+  double t_s = 0.0;
+  double bound_s = 0.0;
+  servo::Stage stage = servo::Stage::kStage1;  ///< Servo phase only.
+  /// The servo's own error measure (StepRecord::error_*), its wrist matches / inliers and the
+  /// step's compute time.
+  double error_m = 0.0;
+  double error_rad = 0.0;
+  int wrist_matches = 0;
+  int wrist_inliers = 0;
+  double compute_ms = 0.0;
+};
+
 struct TrialOptions {
   tasks::Condition condition = tasks::Condition::k4Dof;
   Method method = Method::kOdil;
@@ -63,7 +81,13 @@ struct TrialOptions {
   /// Where the demo was loaded from, written into the recording's source.
   std::string record_demo_path;
   const std::atomic<bool>* stop = nullptr;  ///< Set to interrupt (Ctrl-C).
+  /// If set, called every control period of the servo and of the replay (progress displays:
+  /// `odil run`'s status line). Called on the trial's thread; keep it cheap.
+  std::function<void(const TrialStatus&)> on_status;
 };
+
+/// The servo timeout of `options.method` (robot time, s).
+double ServoTimeout(const TrialOptions& options);
 
 /// A captured frame kept for the report: RGB plus what the controller used it for.
 struct KeyFrame {
@@ -114,6 +138,18 @@ using TrialProgress = std::function<void(const std::string& what)>;
 /// in the trial itself is in the result.
 TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& task,
                      const TrialOptions& options, const TrialProgress& progress = nullptr);
+
+/// Refuses a trial whose cameras do not take the demonstration's images: the servo compares the
+/// live global and wrist frames with the demo's bottleneck frames (features, homography, masks,
+/// the demo's depth lifted with the demo's intrinsics), so the size and pinhole intrinsics (fx,
+/// fy, cx, cy) of `world`'s global camera (index 0) and wrist camera (index 1), as set by
+/// WorldOptions::cameras, must equal those recorded in the demo (demo.yaml,
+/// `cameras.*.intrinsics`) to kIntrinsicsTolerancePx. Throws std::invalid_argument naming the
+/// camera, its model's config key and both values. Noise parameters may differ freely.
+void CheckCamerasMatchDemo(const demo::Demonstration& demo, const sim::World& world);
+/// demo.yaml stores the shortest round-trip decimal, so a demo recorded with the same camera
+/// reads back exactly; the tolerance only forgives hand-written values rounded to 1e-6 px.
+constexpr double kIntrinsicsTolerancePx = 1e-6;
 
 /// The servo's view of a demonstration (what ThreeStageServo and the baselines are built from).
 servo::BottleneckViews ViewsFromDemo(const demo::Demonstration& demo);

@@ -2,8 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/SVD>
+
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <memory>
 #include <string>
@@ -619,6 +622,47 @@ TEST_F(AdaptTest, UnreachablePoseIsIkFailedWithItsTime) {
   EXPECT_TRUE(r.phases.empty());
 }
 
+// The servo arm reaches the bottleneck with another elbow angle than the demo's (the servo's
+// own redundancy resolution): the act keeps the EE on the adapted path from the first
+// waypoint on, while the redundancy pull brings the elbow back to the demo's choice. Without
+// the pull the offset stays.
+TEST_F(AdaptTest, RedundancyPullBringsTheElbowBackToTheDemos) {
+  const JointTrajectory demo = MakeDemo(LeftPath(2.4), RightPath(2.4), 2.4);
+  const Pose dX_RO = Pose::Identity();
+  const kinematics::ArmModel& model = Model(Arm::kRight);
+  const ArmJoints q_demo_B = demo.q_rad[1].front();
+  // The self-motion direction at the bottleneck: the Jacobian's null space (7 joints, 6-DoF).
+  const Eigen::JacobiSVD<kinematics::ArmJacobian> svd(model.Jacobian(q_demo_B),
+                                                      Eigen::ComputeFullV);
+  const ArmJoints null_direction = svd.matrixV().col(robot::kArmDof - 1);
+  const kinematics::IkResult other_elbow = context_->ik(Arm::kRight).Solve(
+      model.TcpPose(q_demo_B), q_demo_B + 0.3 * null_direction, DefaultTrackingIkOptions());
+  ASSERT_TRUE(other_elbow.ok()) << other_elbow.message;
+  const double offset_start = (other_elbow.q - q_demo_B).cwiseAbs().maxCoeff();
+  ASSERT_GT(offset_start, 0.1) << "the start should be on another elbow angle";
+  robot::JointState current = AtTestBottleneck(demo, dX_RO);
+  current.position_rad[1] = other_elbow.q;
+
+  auto final_offset = [&](const AdaptOptions& options) {
+    const AdaptResult r = Adapt(ActActPlan(), demo, dX_RO, current, *context_, options);
+    ExpectWellFormed(r, current, options);
+    ExpectActPosesTransformed(r, demo, dX_RO, Arm::kRight);
+    const auto& w = r.act_waypoints[1];
+    EXPECT_EQ(w.front().q_rad, other_elbow.q) << "the act starts on the arm's own branch";
+    return (w.back().q_rad - DemoAt(demo, Arm::kRight, w.back().demo_t_s)).cwiseAbs().maxCoeff();
+  };
+  const AdaptOptions with_pull;
+  AdaptOptions without_pull;
+  without_pull.redundancy_pull = 0.0;
+  const double pulled = final_offset(with_pull);
+  const double kept = final_offset(without_pull);
+  std::printf("elbow offset from the demo: %.3f rad at the start, %.2e with the pull, %.3f "
+              "without, at the act's end\n",
+              offset_start, pulled, kept);
+  EXPECT_LT(pulled, 1e-3);
+  EXPECT_GT(kept, 0.05);
+}
+
 // The right arm's TCP moves 23 cm away from its shoulder; dX_RO pushes the path outwards so
 // that its end lies 1 cm beyond the arm's reach. As the arm stretches out, the IK branch the
 // adaptation follows ends: the next waypoint's solution needs a joint step far larger than
@@ -652,7 +696,10 @@ TEST_F(AdaptTest, PathLeavingTheWorkspaceIsRefusedWhereItsBranchEnds) {
   plan.primitives[1] = {Act(0.4, 2.0)};
   const robot::JointState current = AtTestBottleneck(demo, Pose::Identity());
 
-  const AdaptResult r = Adapt(plan, demo, dX_RO, current, *context_);
+  // The branch test alone (no subdivision of a long step).
+  AdaptOptions undivided;
+  undivided.max_step_subdivision = 1;
+  const AdaptResult r = Adapt(plan, demo, dX_RO, current, *context_, undivided);
   EXPECT_EQ(r.status, AdaptStatus::kBranchJump) << r.message;
   EXPECT_GT(r.failed_demo_time_s, 0.4) << "the window's start is reachable";
   EXPECT_LT(r.failed_demo_time_s, t_proof);
@@ -663,12 +710,29 @@ TEST_F(AdaptTest, PathLeavingTheWorkspaceIsRefusedWhereItsBranchEnds) {
   EXPECT_TRUE(r.trajectory.t_s.empty());
 
   // Without the branch test the adaptation jumps on and then fails on an unreachable pose.
-  AdaptOptions no_branch_test;
+  AdaptOptions no_branch_test = undivided;
   no_branch_test.branch_step_ratio = 1e6;
   const AdaptResult jumped = Adapt(plan, demo, dX_RO, current, *context_, no_branch_test);
   EXPECT_EQ(jumped.status, AdaptStatus::kIkFailed) << jumped.message;
   EXPECT_GT(jumped.failed_demo_time_s, r.failed_demo_time_s);
   EXPECT_LE(jumped.failed_demo_time_s, t_proof);
+
+  // With the default subdivision the step that jumped is divided: where the arm's stretch is
+  // continuous it is followed further on the same branch (in parts, each under the bound),
+  // and the path is refused at or before the first provably unreachable pose all the same.
+  const AdaptResult divided = Adapt(plan, demo, dX_RO, current, *context_);
+  EXPECT_TRUE(divided.status == AdaptStatus::kBranchJump ||
+              divided.status == AdaptStatus::kIkFailed)
+      << divided.message;
+  EXPECT_GE(divided.failed_demo_time_s, r.failed_demo_time_s);
+  EXPECT_LE(divided.failed_demo_time_s, t_proof);
+  const Pose X_RE_divided =
+      dX_RO * model.TcpPose(DemoAt(demo, Arm::kRight, divided.failed_demo_time_s));
+  EXPECT_TRUE(divided.failed_X_RE.isApprox(X_RE_divided, 1e-12, 1e-12));
+  EXPECT_TRUE(divided.trajectory.t_s.empty());
+  std::printf("branch jump refused at demo t = %.2f s; divided: %s at %.2f s; proof %.2f s\n",
+              r.failed_demo_time_s, ToString(divided.status), divided.failed_demo_time_s,
+              t_proof);
 }
 
 // A stabilize that starts while the other arm acts (in the demo) runs before those acts: the

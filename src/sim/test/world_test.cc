@@ -6,6 +6,10 @@
 
 #include <unistd.h>
 
+#include <opencv2/imgproc.hpp>
+
+#include <array>
+#include <cstdio>
 #include <filesystem>
 #include <functional>
 #include <fstream>
@@ -226,6 +230,220 @@ TEST(World, ObjectPoseCanBeSet) {
   world.Advance(0.3);  // Rests on the table: barely moves.
   EXPECT_LT(geometry::TranslationDistance(world.ObjectPose("box"), X_RO), 2e-3);
   EXPECT_THROW(world.SetObjectPose("nope", X_RO), std::invalid_argument);
+}
+
+// --- Camera models from WorldOptions (docs/camera.md, "Changing the camera models") ---------
+
+constexpr double kDegToRad = M_PI / 180.0;
+
+/// Small cameras keep these worlds cheap to render (the defaults are 1280x720 and 848x480).
+WorldOptions SmallCameras(bool noise) {
+  WorldOptions o;
+  o.sensor_noise = noise;
+  o.seed = 11;
+  o.cameras.d415.width = 640;
+  o.cameras.d415.height = 360;
+  o.cameras.d415.fovy_deg = 50.0;
+  o.cameras.d405.width = 424;
+  o.cameras.d405.height = 240;
+  o.cameras.d405.fovy_deg = 65.0;
+  return o;
+}
+
+/// The share of task-mask pixels whose depth, lifted with the frame's intrinsics and the true
+/// camera pose, lands on the default scene's box (within 2 mm; half sizes 0.07 x 0.05 x 0.04,
+/// centre at z = 0.04).
+double ShareOfMaskOnTheBox(const World& world, int cam, const Capture& cap, int* mask_px) {
+  const Pose X_RC = world.TrueCameraPoseInRobot(cam);
+  const Pose X_OR = world.ObjectPose("box").inverse();
+  int in_mask = 0, on_box = 0;
+  for (int v = 0; v < cap.task_mask.rows; ++v) {
+    for (int u = 0; u < cap.task_mask.cols; ++u) {
+      const float z = cap.frame.depth_m.at<float>(v, u);
+      if (z <= 0.0f || cap.task_mask.at<unsigned char>(v, u) == 0) continue;
+      const Eigen::Vector3d p_OQ = X_OR * (X_RC * camera::Lift(cap.frame.intrinsics, u, v, z));
+      ++in_mask;
+      on_box += std::abs(p_OQ.x()) < 0.072 && std::abs(p_OQ.y()) < 0.052 && p_OQ.z() > -0.002 &&
+                p_OQ.z() < 0.082;
+    }
+  }
+  *mask_px = in_mask;
+  return in_mask > 0 ? static_cast<double>(on_box) / in_mask : 0.0;
+}
+
+/// Width and height (px) of the box's silhouette predicted by K: the bounding rectangle of its
+/// eight corners projected through the true camera pose.
+Eigen::Vector2d ProjectedBoxSize(const World& world, int cam, const camera::Intrinsics& K) {
+  const Pose X_CO = world.TrueCameraPoseInRobot(cam).inverse() * world.ObjectPose("box");
+  Eigen::Vector2d lo = Eigen::Vector2d::Constant(1e9), hi = -lo;
+  for (int i = 0; i < 8; ++i) {
+    const Eigen::Vector3d p_OQ((i & 1) ? 0.07 : -0.07, (i & 2) ? 0.05 : -0.05,
+                               (i & 4) ? 0.08 : 0.0);
+    const Eigen::Vector2d uv = camera::Project(K, X_CO * p_OQ);
+    lo = lo.cwiseMin(uv);
+    hi = hi.cwiseMax(uv);
+  }
+  return hi - lo;
+}
+
+TEST(WorldCameras, DefaultsAreThePresets) {
+  const CameraModels models;
+  for (const char* name : {"d415", "d405"}) {
+    const CameraModel preset = CameraModelByName(name);
+    const CameraModel& m = models.ByName(name);
+    EXPECT_EQ(m.name, name);
+    EXPECT_EQ(m.width, preset.width) << name;
+    EXPECT_EQ(m.height, preset.height) << name;
+    EXPECT_EQ(m.fovy_deg, preset.fovy_deg) << name;
+    EXPECT_EQ(m.depth_noise.baseline_m, preset.depth_noise.baseline_m) << name;
+    EXPECT_EQ(m.depth_noise.quantization_m, preset.depth_noise.quantization_m) << name;
+    EXPECT_EQ(m.rgb_noise.read_sigma, preset.rgb_noise.read_sigma) << name;
+  }
+  EXPECT_EQ(models.d415.width, 1280);
+  EXPECT_EQ(models.d405.width, 848);
+  EXPECT_NO_THROW(WorldOptions{}.Validate());
+  std::string err;
+  try {
+    (void)models.ByName("d435");
+  } catch (const std::invalid_argument& e) {
+    err = e.what();
+  }
+  EXPECT_NE(err.find("unknown camera model 'd435'"), std::string::npos) << err;
+}
+
+// The configured size and field of view reach the MuJoCo camera, the intrinsics and the frames:
+// the box's silhouette in the mask has the size its corners project to with the frame's
+// intrinsics (not with the preset's field of view), and depth lifted with them lands on the box.
+TEST(WorldCameras, ConfiguredModelsReachTheRenderedFrames) {
+  const WorldOptions o = SmallCameras(/*noise=*/false);
+  World world(robot::DefaultRobotDescription(), LoadScene("default"), o);
+  world.Advance(0.3);  // Objects settle.
+  const std::array<const CameraModel*, 2> models = {&o.cameras.d415, &o.cameras.d405};
+  for (int cam = 0; cam < 2; ++cam) {
+    const CameraModel& m = *models[cam];
+    EXPECT_EQ(world.camera_model(cam).name, cam == 0 ? "d415" : "d405");
+    const camera::Intrinsics K = world.camera_intrinsics(cam);
+    const camera::Intrinsics expected =
+        camera::Intrinsics::FromFovY(m.width, m.height, m.fovy_deg * kDegToRad);
+    EXPECT_EQ(K.width, m.width) << "camera " << cam;
+    EXPECT_EQ(K.height, m.height) << "camera " << cam;
+    EXPECT_DOUBLE_EQ(K.fx, expected.fx) << "camera " << cam;
+    EXPECT_DOUBLE_EQ(K.fy, expected.fy) << "camera " << cam;
+    EXPECT_DOUBLE_EQ(K.cx, expected.cx) << "camera " << cam;
+    EXPECT_DOUBLE_EQ(K.cy, expected.cy) << "camera " << cam;
+    const Capture cap = world.CaptureCamera(cam, true);
+    EXPECT_EQ(cap.frame.rgb.cols, m.width) << "camera " << cam;
+    EXPECT_EQ(cap.frame.rgb.rows, m.height) << "camera " << cam;
+    EXPECT_EQ(cap.frame.depth_m.cols, m.width) << "camera " << cam;
+    EXPECT_EQ(cap.frame.depth_m.rows, m.height) << "camera " << cam;
+    EXPECT_EQ(cap.task_mask.cols, m.width) << "camera " << cam;
+    EXPECT_EQ(cap.frame.intrinsics.fx, K.fx) << "camera " << cam;
+
+    // Silhouette size: rasterisation and the mask's edge pixels are within ~1 px of the
+    // projected rectangle; the preset's field of view (42.5 / 58 deg instead of 50 / 65) would
+    // scale it by 1.2 / 1.18, i.e. > 8 px at these sizes.
+    constexpr double kSizeTolPx = 2.5;
+    const cv::Rect r = cv::boundingRect(cap.task_mask);
+    const Eigen::Vector2d size = ProjectedBoxSize(world, cam, K);
+    EXPECT_NEAR(r.width, size.x(), kSizeTolPx) << "camera " << cam;
+    EXPECT_NEAR(r.height, size.y(), kSizeTolPx) << "camera " << cam;
+    const camera::Intrinsics K_preset_fovy = camera::Intrinsics::FromFovY(
+        m.width, m.height, CameraModelByName(m.name).fovy_deg * kDegToRad);
+    const Eigen::Vector2d preset_size = ProjectedBoxSize(world, cam, K_preset_fovy);
+    EXPECT_GT((preset_size - size).cwiseAbs().maxCoeff(), 4.0 * kSizeTolPx)
+        << "camera " << cam << ": the check cannot tell the fields of view apart";
+    std::printf(
+        "  camera %d %dx%d fovy %.0f deg: box %dx%d px in the mask, %.1fx%.1f projected "
+        "(%.1fx%.1f with the preset's fovy)\n",
+        cam, m.width, m.height, m.fovy_deg, r.width, r.height, size.x(), size.y(), preset_size.x(),
+        preset_size.y());
+
+    constexpr double kMinShareOnBox = 0.95;  // Silhouette pixels may straddle the edge.
+    int mask_px = 0;
+    const double share = ShareOfMaskOnTheBox(world, cam, cap, &mask_px);
+    EXPECT_GT(mask_px, 100) << "camera " << cam << ": the box should be visible";
+    EXPECT_GT(share, kMinShareOnBox) << "camera " << cam << ", " << mask_px << " mask px";
+  }
+}
+
+// Each noise switched off by its own parameter: read_sigma = shot_gain = 0 gives the noiseless
+// RGB bit for bit; subpixel_sigma_px = 0 (and no quantisation) gives the true depth wherever the
+// sensor reports one. The default parameters on the same world change both (the check can fail).
+TEST(WorldCameras, ZeroNoiseParametersRemoveThatNoise) {
+  World clean(robot::DefaultRobotDescription(), LoadScene("default"), SmallCameras(false));
+  WorldOptions quiet = SmallCameras(true);
+  quiet.cameras.d405.rgb_noise.read_sigma = 0.0;
+  quiet.cameras.d405.rgb_noise.shot_gain = 0.0;
+  quiet.cameras.d405.depth_noise.subpixel_sigma_px = 0.0;
+  quiet.cameras.d405.depth_noise.quantization_m = 0.0;
+  World zero(robot::DefaultRobotDescription(), LoadScene("default"), quiet);
+  World noisy(robot::DefaultRobotDescription(), LoadScene("default"), SmallCameras(true));
+  const camera::RgbdFrame c = clean.CaptureCamera(1, false).frame;
+  const camera::RgbdFrame z = zero.CaptureCamera(1, false).frame;
+  const camera::RgbdFrame n = noisy.CaptureCamera(1, false).frame;
+  ASSERT_EQ(c.rgb.size(), z.rgb.size());
+
+  EXPECT_EQ(cv::norm(c.rgb, z.rgb, cv::NORM_INF), 0.0) << "read_sigma = shot_gain = 0";
+  const double rgb_noise =
+      cv::norm(c.rgb, n.rgb, cv::NORM_L1) / static_cast<double>(c.rgb.total() * 3);
+  EXPECT_GT(rgb_noise, 1.0) << "default RGB noise (σ ≈ 1.5-4.5 levels)";
+
+  // Float round trip Z -> f B / Z -> f B / d: a few ulps of a float (~1e-7 relative).
+  constexpr double kRelTol = 1e-5;
+  int valid = 0, off_zero = 0, off_noisy = 0;
+  for (int v = 0; v < c.depth_m.rows; ++v) {
+    for (int u = 0; u < c.depth_m.cols; ++u) {
+      const double truth = c.depth_m.at<float>(v, u);
+      const double dz = z.depth_m.at<float>(v, u), dn = n.depth_m.at<float>(v, u);
+      if (truth <= 0.0 || dz <= 0.0 || dn <= 0.0) continue;  // Shadows, holes, range gate.
+      ++valid;
+      off_zero += std::abs(dz - truth) > kRelTol * truth;
+      off_noisy += std::abs(dn - truth) > kRelTol * truth;
+    }
+  }
+  EXPECT_GT(valid, static_cast<int>(c.depth_m.total()) / 4);
+  EXPECT_EQ(off_zero, 0) << "of " << valid << " valid depth pixels with subpixel_sigma_px = 0";
+  EXPECT_GT(off_noisy, valid / 2) << "of " << valid << " with the default depth noise";
+  std::printf(
+      "  wrist %dx%d: %d valid depth px; default noise: mean |dRGB| %.2f levels, %d "
+      "depth px off\n",
+      c.depth_m.cols, c.depth_m.rows, valid, rgb_noise, off_noisy);
+}
+
+std::string ConfigErrorOf(const WorldOptions& o) {
+  try {
+    o.Validate();
+  } catch (const config::ConfigError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(WorldCameras, BadModelsAreRefusedNamingTheField) {
+  WorldOptions o;
+  o.cameras.d405.width = -1;
+  EXPECT_NE(ConfigErrorOf(o).find("cameras.d405.width"), std::string::npos) << ConfigErrorOf(o);
+  o = WorldOptions{};
+  o.cameras.d415.height = 9000;
+  EXPECT_NE(ConfigErrorOf(o).find("cameras.d415.height"), std::string::npos) << ConfigErrorOf(o);
+  o = WorldOptions{};
+  o.cameras.d415.fovy_deg = 180.0;
+  EXPECT_NE(ConfigErrorOf(o).find("cameras.d415.fovy_deg"), std::string::npos) << ConfigErrorOf(o);
+  o = WorldOptions{};
+  o.cameras.d405.depth_noise.max_range_m = 0.05;  // Below min_range_m = 0.07.
+  std::string err = ConfigErrorOf(o);
+  EXPECT_NE(err.find("cameras.d405.depth_noise"), std::string::npos) << err;
+  EXPECT_NE(err.find("max_range_m"), std::string::npos) << err;
+  o = WorldOptions{};
+  o.cameras.d415.rgb_noise.shot_gain = -0.1;
+  err = ConfigErrorOf(o);
+  EXPECT_NE(err.find("cameras.d415.rgb_noise"), std::string::npos) << err;
+  EXPECT_NE(err.find("shot_gain"), std::string::npos) << err;
+  // The World refuses them before building anything.
+  o = WorldOptions{};
+  o.cameras.d405.width = 8;
+  EXPECT_THROW(World(robot::DefaultRobotDescription(), LoadScene("default"), o),
+               config::ConfigError);
 }
 
 // --- Scenes as data ------------------------------------------------------------------------

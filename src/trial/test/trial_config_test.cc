@@ -340,6 +340,85 @@ TEST(TrialConfig, CrossFieldRulesNameTheSection) {
   EXPECT_NE(err.find("weights_dir"), std::string::npos) << err;
 }
 
+// --- Camera models (world.cameras, docs/camera.md) --------------------------------------------
+
+TEST(TrialConfig, CameraModelsAreKeysWithThePresetDefaults) {
+  const std::map<std::string, std::string> flat = FlatDump(DefaultTrialConfig());
+  const std::vector<std::string> fields = {
+      "width", "height", "fovy_deg", "depth_noise.enabled", "depth_noise.baseline_m",
+      "depth_noise.subpixel_sigma_px", "depth_noise.correlated_fraction",
+      "depth_noise.correlation_length_px", "depth_noise.min_range_m", "depth_noise.max_range_m",
+      "depth_noise.quantization_m", "depth_noise.occlusion_shadow",
+      "depth_noise.left_invalid_band", "depth_noise.edge_jump_px", "depth_noise.edge_width_px",
+      "depth_noise.edge_dropout_prob", "depth_noise.hole_density_per_mpx",
+      "depth_noise.hole_max_radius_px", "rgb_noise.enabled", "rgb_noise.read_sigma",
+      "rgb_noise.shot_gain"};
+  for (const char* model : {"d415", "d405"}) {
+    for (const std::string& field : fields) {
+      const std::string key = std::string("world.cameras.") + model + "." + field;
+      EXPECT_EQ(flat.count(key), 1u) << key << " is not in the dump";
+    }
+  }
+  EXPECT_EQ(flat.at("world.cameras.d415.width"), "1280");
+  EXPECT_EQ(flat.at("world.cameras.d415.height"), "720");
+  EXPECT_EQ(flat.at("world.cameras.d405.width"), "848");
+  EXPECT_EQ(flat.at("world.cameras.d405.height"), "480");
+  EXPECT_EQ(flat.at("world.cameras.d405.fovy_deg"), "58");
+  EXPECT_EQ(flat.at("world.cameras.d405.depth_noise.baseline_m"), "0.018");
+  EXPECT_EQ(flat.at("world.cameras.d415.depth_noise.baseline_m"), "0.055");
+  // The dump's comments carry the unit and the range.
+  const std::string dump = DumpTrialConfig(DefaultTrialConfig());
+  EXPECT_NE(dump.find("      width: 848  # px, [16, 8192]\n"), std::string::npos) << dump;
+  EXPECT_NE(dump.find("fovy_deg: 58  # deg, vertical field of view, (1, 179)"), std::string::npos);
+}
+
+// The brief's example: a smaller wrist camera from the file reaches the rendered frames.
+TEST(TrialConfig, CameraModelFromTheFileReachesTheFrames) {
+  const TrialOptions o = ParseTrialConfig(
+      "world:\n  sensor_noise: false\n  cameras:\n    d405:\n      width: 424\n"
+      "      height: 240\n      fovy_deg: 60\n",
+      kSource);
+  EXPECT_EQ(o.world.cameras.d405.width, 424);
+  EXPECT_EQ(o.world.cameras.d405.height, 240);
+  EXPECT_EQ(o.world.cameras.d405.fovy_deg, 60.0);
+  EXPECT_EQ(o.world.cameras.d415.width, 1280);  // The other model keeps its preset.
+  sim::World world(robot::DefaultRobotDescription(), sim::LoadScene("default"), o.world);
+  const camera::RgbdFrame frame = world.CaptureCamera(1, false).frame;
+  EXPECT_EQ(frame.rgb.cols, 424);
+  EXPECT_EQ(frame.rgb.rows, 240);
+  EXPECT_EQ(frame.depth_m.cols, 424);
+  EXPECT_EQ(frame.depth_m.rows, 240);
+  const camera::Intrinsics K = camera::Intrinsics::FromFovY(424, 240, 60.0 * M_PI / 180.0);
+  EXPECT_EQ(frame.intrinsics.width, 424);
+  EXPECT_EQ(frame.intrinsics.height, 240);
+  EXPECT_DOUBLE_EQ(frame.intrinsics.fy, K.fy);
+  EXPECT_DOUBLE_EQ(frame.intrinsics.fx, K.fx);
+  EXPECT_DOUBLE_EQ(frame.intrinsics.cx, 211.5);
+  EXPECT_DOUBLE_EQ(frame.intrinsics.cy, 119.5);
+  EXPECT_EQ(world.camera_intrinsics(0).width, 1280);
+}
+
+TEST(TrialConfig, BadCameraValuesNameTheKey) {
+  std::string err = ErrorOf("world:\n  cameras:\n    d405:\n      width: -1\n");
+  EXPECT_EQ(err, std::string(kSource) +
+                     ": world.cameras.d405.width (line 4): -1 is out of range: "
+                     "expected [16, 8192] (px)");
+  err = ErrorOf("world:\n  cameras:\n    d415:\n      fovy_deg: 180\n");
+  EXPECT_NE(err.find("world.cameras.d415.fovy_deg"), std::string::npos) << err;
+  err = ErrorOf("world:\n  cameras:\n    d405:\n      rgb_noise:\n        read_sigma: -2\n");
+  EXPECT_NE(err.find("world.cameras.d405.rgb_noise.read_sigma"), std::string::npos) << err;
+  err = ErrorOf("world:\n  cameras:\n    d405:\n      resolution: [424, 240]\n");
+  EXPECT_NE(err.find("world.cameras.d405.resolution"), std::string::npos) << err;
+  EXPECT_NE(err.find("unknown key"), std::string::npos) << err;
+  err = ErrorOf("world:\n  cameras:\n    d435:\n      width: 640\n");  // No such model.
+  EXPECT_NE(err.find("world.cameras.d435"), std::string::npos) << err;
+  EXPECT_NE(err.find("allowed: d415, d405"), std::string::npos) << err;
+  // A rule between fields: the noise model's Validate(), under the section's key.
+  err = ErrorOf("world:\n  cameras:\n    d405:\n      depth_noise:\n        max_range_m: 0.05\n");
+  EXPECT_NE(err.find("world.cameras.d405.depth_noise"), std::string::npos) << err;
+  EXPECT_NE(err.find("max_range_m"), std::string::npos) << err;
+}
+
 TEST(TrialConfig, FileErrorsNameTheFile) {
   const std::filesystem::path dir = std::filesystem::temp_directory_path() / "odil_trial_config";
   std::filesystem::create_directories(dir);

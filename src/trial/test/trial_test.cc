@@ -8,6 +8,9 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <functional>
+#include <stdexcept>
+#include <string>
 
 #include "odil/tasks/demonstrator.h"
 #include "odil/trial/trial.h"
@@ -81,6 +84,78 @@ TEST(Trial, RefusesADemoOfAnotherTask) {
   demo::Demonstration demo;
   demo.task = "lift_rack";
   EXPECT_THROW(RunTrial(demo, pencil, TrialOptions{}), std::invalid_argument);
+}
+
+/// A demonstration that carries only what the camera check reads: the task, the servo arm and
+/// each view's camera name and intrinsics, taken from `world` (as the demonstrator records them).
+demo::Demonstration CameraOnlyDemo(const tasks::TaskSpec& task, const sim::World& world) {
+  demo::Demonstration demo;
+  demo.task = task.name;
+  demo.servo_arm = task.servo_arm;
+  demo.global.camera = world.camera_name(0);
+  demo.global.frame.intrinsics = world.camera_intrinsics(0);
+  demo.wrist.camera = world.camera_name(1);
+  demo.wrist.frame.intrinsics = world.camera_intrinsics(1);
+  return demo;
+}
+
+std::string InvalidArgumentOf(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return "";
+}
+
+// The servo compares its images with the demo's: another resolution or field of view than the
+// demo's is refused, naming the camera, its config key and both values; other noise is not.
+TEST(Trial, RefusesACameraThatDiffersFromTheDemo) {
+  const tasks::TaskSpec task = tasks::LoadTask("insert_pencil");
+  sim::WorldOptions recorded;
+  recorded.sensor_noise = false;
+  const sim::World demo_world(robot::DefaultRobotDescription(), task.scene, recorded);
+  const demo::Demonstration demo = CameraOnlyDemo(task, demo_world);
+  EXPECT_EQ(InvalidArgumentOf([&] { CheckCamerasMatchDemo(demo, demo_world); }), "");
+
+  sim::WorldOptions noise = recorded;  // Noise is a legitimate experiment.
+  noise.sensor_noise = true;
+  noise.cameras.d405.depth_noise.subpixel_sigma_px = 0.2;
+  noise.cameras.d415.rgb_noise.read_sigma = 4.0;
+  EXPECT_EQ(InvalidArgumentOf([&] {
+              CheckCamerasMatchDemo(
+                  demo, sim::World(robot::DefaultRobotDescription(), task.scene, noise));
+            }),
+            "");
+
+  sim::WorldOptions small_wrist = recorded;
+  small_wrist.cameras.d405.width = 424;
+  small_wrist.cameras.d405.height = 240;
+  std::string err = InvalidArgumentOf([&] {
+    CheckCamerasMatchDemo(demo,
+                          sim::World(robot::DefaultRobotDescription(), task.scene, small_wrist));
+  });
+  std::printf("  %s\n", err.c_str());
+  EXPECT_NE(err.find("wrist camera 'wrist'"), std::string::npos) << err;
+  EXPECT_NE(err.find("world.cameras.d405"), std::string::npos) << err;
+  EXPECT_NE(err.find("424x240"), std::string::npos) << err;
+  EXPECT_NE(err.find("848x480"), std::string::npos) << err;
+
+  sim::WorldOptions wide_global = recorded;  // Same size, another field of view: fx, fy differ.
+  wide_global.cameras.d415.fovy_deg = 50.0;
+  err = InvalidArgumentOf([&] {
+    CheckCamerasMatchDemo(demo,
+                          sim::World(robot::DefaultRobotDescription(), task.scene, wide_global));
+  });
+  EXPECT_NE(err.find("global camera"), std::string::npos) << err;
+  EXPECT_NE(err.find("world.cameras.d415"), std::string::npos) << err;
+  EXPECT_NE(err.find("1280x720, fx"), std::string::npos) << err;
+
+  // RunTrial checks before the servo starts (a trial with the small wrist camera is refused).
+  TrialOptions options;
+  options.world = small_wrist;
+  err = InvalidArgumentOf([&] { (void)RunTrial(demo, task, options); });
+  EXPECT_NE(err.find("world.cameras.d405"), std::string::npos) << err;
 }
 
 }  // namespace
