@@ -38,6 +38,11 @@ Pose LookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target, const Eig
 namespace {
 
 std::string ReadText(const std::string& path, const YamlNode& where) {
+  // Only regular files: a folder reads as empty and a device or FIFO (/dev/zero) never ends.
+  std::error_code ec;
+  if (std::filesystem::exists(path, ec) && !std::filesystem::is_regular_file(path, ec)) {
+    where.Fail("'" + path + "' is not a regular file (a folder, device or FIFO?)");
+  }
   std::ifstream in(path);
   if (!in) where.Fail("cannot read file '" + path + "'");
   std::stringstream s;

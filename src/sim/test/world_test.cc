@@ -511,6 +511,13 @@ TEST_F(SceneFiles, BadScenesNameTheProblem) {
     World w(robot::DefaultRobotDescription(), LoadScene(s), NoiselessOptions());
   });
   EXPECT_NE(m.find("does not compile"), std::string::npos) << m;
+  // A fragment that is a folder or a device is refused, not read as empty or forever.
+  for (const std::string& fragment : {dir_.string(), std::string("/dev/zero")}) {
+    const std::string object = Write("dev.yaml", "name: dev\nmjcf: " + fragment + "\n");
+    const std::string error = ErrorOf([&] { LoadObject(object); });
+    EXPECT_NE(error.find("not a regular file"), std::string::npos) << fragment << ": " << error;
+    EXPECT_NE(error.find(fragment), std::string::npos) << error;
+  }
 }
 
 TEST(Scene, LookAtPointsTheOpticalAxisAtTheTarget) {
