@@ -1,6 +1,5 @@
 #include "odil/perception/global_registration.h"
 
-
 #include <open3d/geometry/KDTreeFlann.h>
 #include <open3d/geometry/KDTreeSearchParam.h>
 #include <open3d/geometry/PointCloud.h>
@@ -16,6 +15,7 @@
 #include <cmath>
 #include <functional>
 #include <limits>
+#include <opencv2/imgproc.hpp>
 #include <sstream>
 #include <stdexcept>
 #include <utility>
@@ -78,7 +78,8 @@ std::shared_ptr<reg::Feature> Fpfh(const O3dCloud& cloud, const GlobalRegistrati
 
 // Mutual nearest neighbours between two FPFH sets (columns are features): (demo index, live
 // index) pairs.
-std::vector<std::pair<int, int>> MutualFeatureMatches(const reg::Feature& a, const reg::Feature& b) {
+std::vector<std::pair<int, int>> MutualFeatureMatches(const reg::Feature& a,
+                                                      const reg::Feature& b) {
   std::vector<std::pair<int, int>> pairs;
   if (a.Num() == 0 || b.Num() == 0) return pairs;
   const open3d::geometry::KDTreeFlann tree_a(a), tree_b(b);
@@ -175,6 +176,47 @@ Eigen::Vector3d FootprintCentre(const O3dCloud& cloud, const Eigen::Vector3d& up
   return centroid + centre2.x() * e1 + centre2.y() * e2;
 }
 
+// Normals (Cg, towards the camera) of the planes the live object may rest on other than the
+// table: up to support_planes dominant planes of the live pixels in a ring of support_ring_px
+// around the mask, each fitted on what the previous left, kept when they hold
+// support_min_points points and are tilted by support_min_tilt_rad..support_max_tilt_rad from
+// `up` (the table normal).
+std::vector<Eigen::Vector3d> SupportNormals(const camera::RgbdFrame& live, const cv::Mat& mask,
+                                            const Eigen::Vector3d& up,
+                                            const GlobalRegistrationOptions& o) {
+  std::vector<Eigen::Vector3d> normals;
+  if (o.support_yaw_hypotheses <= 0 || o.support_planes <= 0 || o.support_ring_px <= 0) {
+    return normals;
+  }
+  cv::Mat ring;
+  const cv::Mat kernel = cv::getStructuringElement(
+      cv::MORPH_ELLIPSE, cv::Size(2 * o.support_ring_px + 1, 2 * o.support_ring_px + 1));
+  cv::dilate(mask, ring, kernel);
+  ring.setTo(0, mask);
+  const camera::PointCloud cloud =
+      camera::DepthToPointCloud(live, ring, o.stride_px, o.min_depth_m, o.max_depth_m);
+  std::vector<Eigen::Vector3d> points = cloud.points;
+  internal::PlaneFitParams params;  // The table's band and iterations (ClusterSegmenter's).
+  for (int k = 0; k < o.support_planes; ++k) {
+    if (points.size() < static_cast<std::size_t>(o.support_min_points)) break;
+    const auto fit = internal::FitDominantPlane(points, params);
+    if (!fit) break;
+    const internal::Plane& plane = fit->first;
+    std::vector<Eigen::Vector3d> rest;
+    rest.reserve(points.size());
+    for (const Eigen::Vector3d& p : points) {
+      if (std::abs(plane.Height(p)) > params.distance_m) rest.push_back(p);
+    }
+    if (points.size() - rest.size() < static_cast<std::size_t>(o.support_min_points)) break;
+    const double tilt = std::acos(std::clamp(plane.normal.dot(up), -1.0, 1.0));
+    if (tilt >= o.support_min_tilt_rad && tilt <= o.support_max_tilt_rad) {
+      normals.push_back(plane.normal);
+    }
+    points = std::move(rest);
+  }
+  return normals;
+}
+
 }  // namespace
 
 struct GlobalRegistration::Impl {
@@ -218,6 +260,19 @@ void GlobalRegistrationOptions::Validate() const {
   Require(yaw_hypotheses >= 1, "yaw_hypotheses", "must be >= 1, got " + Num(yaw_hypotheses));
   Require(table_yaw_hypotheses >= 0, "table_yaw_hypotheses",
           "must be >= 0, got " + Num(table_yaw_hypotheses));
+  Require(support_yaw_hypotheses >= 0, "support_yaw_hypotheses",
+          "must be >= 0, got " + Num(support_yaw_hypotheses));
+  Require(support_ring_px >= 1, "support_ring_px", "must be >= 1, got " + Num(support_ring_px));
+  Require(support_planes >= 0, "support_planes", "must be >= 0, got " + Num(support_planes));
+  Require(support_min_points >= 3, "support_min_points",
+          "must be >= 3, got " + Num(support_min_points));
+  Require(support_min_tilt_rad >= 0.0 && support_min_tilt_rad <= support_max_tilt_rad &&
+              support_max_tilt_rad < M_PI / 2,
+          "support_min_tilt_rad",
+          "need 0 <= support_min_tilt_rad <= support_max_tilt_rad < π/2, got " +
+              Num(support_min_tilt_rad) + ", " + Num(support_max_tilt_rad));
+  Require(icp_runaway_fitness_drop >= 0.0 && icp_runaway_fitness_drop <= 1.0,
+          "icp_runaway_fitness_drop", "must be in [0, 1], got " + Num(icp_runaway_fitness_drop));
   Require(icp_fine_correspondence_m > 0.0, "icp_fine_correspondence_m",
           "must be > 0, got " + Num(icp_fine_correspondence_m));
   Require(icp_coarse_correspondence_m >= icp_fine_correspondence_m, "icp_coarse_correspondence_m",
@@ -283,6 +338,8 @@ const char* ToString(HypothesisSource source) {
       return "ransac";
     case HypothesisSource::kTableSweep:
       return "table_sweep";
+    case HypothesisSource::kSupportSweep:
+      return "support_sweep";
   }
   return "unknown";
 }
@@ -456,12 +513,16 @@ RegistrationResult GlobalRegistration::Register(const camera::RgbdFrame& live,
   // onto the live one, turned by k·360°/table_yaw_hypotheses.
   Stopwatch icp;
   const Eigen::Vector3d pivot = FootprintCentre(*target, impl_->up_Cg);
-  auto turn_about = [&](double angle, const Eigen::Vector3d& from, const Eigen::Vector3d& to) {
+  // The turn by `angle` about `axis` after the rigid motion that takes `from` onto `to` with
+  // `align` (a rotation).
+  auto turn = [](double angle, const Eigen::Vector3d& axis, const Eigen::Matrix3d& align,
+                 const Eigen::Vector3d& from, const Eigen::Vector3d& to) {
     Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-    T.linear() = Eigen::AngleAxisd(angle, impl_->up_Cg).toRotationMatrix();
+    T.linear() = Eigen::AngleAxisd(angle, axis).toRotationMatrix() * align;
     T.translation() = to - T.linear() * from;
     return Eigen::Matrix4d(T.matrix());
   };
+  const Eigen::Matrix3d I3 = Eigen::Matrix3d::Identity();
   struct Init {
     HypothesisSource source;
     int step;
@@ -471,13 +532,36 @@ RegistrationResult GlobalRegistration::Register(const camera::RgbdFrame& live,
   for (const auto& [src, T_global] : global) {
     for (int k = 0; k < o.yaw_hypotheses; ++k) {
       inits.push_back(
-          {src, k, turn_about(2.0 * M_PI * k / o.yaw_hypotheses, pivot, pivot) * T_global});
+          {src, k,
+           turn(2.0 * M_PI * k / o.yaw_hypotheses, impl_->up_Cg, I3, pivot, pivot) * T_global});
     }
   }
   for (int k = 0; k < o.table_yaw_hypotheses; ++k) {
-    inits.push_back(
-        {HypothesisSource::kTableSweep, k,
-         turn_about(2.0 * M_PI * k / o.table_yaw_hypotheses, impl_->demo_pivot, pivot)});
+    inits.push_back({HypothesisSource::kTableSweep, k,
+                     turn(2.0 * M_PI * k / o.table_yaw_hypotheses, impl_->up_Cg, I3,
+                          impl_->demo_pivot, pivot)});
+  }
+  // The support sweep (6-DoF): the demo's table normal turned onto each support normal, the
+  // footprints' centres aligned, turned about the support normal. The global hypotheses'
+  // turns about it get steps yaw_hypotheses + k.
+  r.support_normals_Cg = SupportNormals(live, live_mask, impl_->up_Cg, o);
+  for (const Eigen::Vector3d& n : r.support_normals_Cg) {
+    const Eigen::Matrix3d align =
+        Eigen::Quaterniond::FromTwoVectors(impl_->up_Cg, n).toRotationMatrix();
+    const Eigen::Vector3d support_pivot = FootprintCentre(*target, n);
+    for (int k = 0; k < o.support_yaw_hypotheses; ++k) {
+      inits.push_back({HypothesisSource::kSupportSweep, k,
+                       turn(2.0 * M_PI * k / o.support_yaw_hypotheses, n, align, impl_->demo_pivot,
+                            support_pivot)});
+    }
+    for (const auto& [src, T_global] : global) {
+      for (int k = 1; k < o.yaw_hypotheses; ++k) {
+        inits.push_back(
+            {src, o.yaw_hypotheses + k,
+             turn(2.0 * M_PI * k / o.yaw_hypotheses, n, I3, support_pivot, support_pivot) *
+                 T_global});
+      }
+    }
   }
 
   // Coarse point-to-plane ICP from each, with the demo cloud thinned to coarse_voxel_m (the live
@@ -504,12 +588,18 @@ RegistrationResult GlobalRegistration::Register(const camera::RgbdFrame& live,
     ++r.hypotheses_tried;
     reg::RegistrationResult coarse;
     try {
+      // Point-to-plane ICP can run away when the overlap constrains a direction poorly (a small
+      // object seen mostly through one face: insert_pencil's sharpener behind the occluder; in
+      // simulation every one of 32 starts ended at fitness 0). Then the start is kept.
+      const reg::RegistrationResult start = reg::EvaluateRegistration(
+          *impl_->demo_coarse, *target, o.icp_coarse_correspondence_m, init.T);
       coarse = reg::RegistrationICP(*impl_->demo_coarse, *target, o.icp_coarse_correspondence_m,
                                     init.T, point_to_plane, coarse_criteria);
+      if (!coarse.transformation_.allFinite() || coarse.fitness_ < start.fitness_) coarse = start;
     } catch (const std::exception&) {
       continue;  // Open3D throws when no point has a correspondence.
     }
-    if (!coarse.transformation_.allFinite()) continue;  // Degenerate input; not a hypothesis.
+    if (coarse.fitness_ <= 0.0) continue;  // No overlap at all: not a hypothesis.
     // Hypotheses that converged to the same pose need only one fine pass.
     const Eigen::Matrix4d& Tc = coarse.transformation_;
     bool duplicate = false;
@@ -540,6 +630,8 @@ RegistrationResult GlobalRegistration::Register(const camera::RgbdFrame& live,
   std::vector<Eigen::Matrix4d> refined_T;
   for (const Coarse& u : unique) {
     reg::RegistrationResult fine;
+    // No run-away guard here (icp_runaway_fitness_drop): the coloured ICP may lower the
+    // geometric fitness to align the texture, and the polish below catches a drift of the winner.
     try {
       fine = o.colored_icp
                  ? reg::RegistrationColoredICP(
@@ -610,7 +702,9 @@ RegistrationResult GlobalRegistration::Register(const camera::RgbdFrame& live,
     } catch (const std::exception&) {
       polish.correspondence_set_.clear();  // Keep the coloured ICP's result.
     }
-    if (polish.transformation_.allFinite() && !polish.correspondence_set_.empty()) {
+    // Kept unless it ran away (fitness dropped by more than noise).
+    if (polish.transformation_.allFinite() && !polish.correspondence_set_.empty() &&
+        polish.fitness_ + o.icp_runaway_fitness_drop >= w.fitness) {
       w.dX_CgO = geometry::Pose::FromMatrix(polish.transformation_, 1e-4, "ICP transformation");
       w.fitness = polish.fitness_;
       w.inlier_rmse_m = polish.inlier_rmse_;
@@ -639,6 +733,47 @@ RegistrationResult GlobalRegistration::Register(const camera::RgbdFrame& live,
   }
   r.timings.total_ms = total.ElapsedMs();
   return r;
+}
+
+RegistrationResult RegisterCandidates(const GlobalRegistration& registration,
+                                      const camera::RgbdFrame& live,
+                                      const SegmentationResult& segmentation, int* chosen) {
+  if (chosen != nullptr) *chosen = -1;
+  if (segmentation.mask.empty()) {
+    RegistrationResult r;
+    r.status = RegistrationStatus::kEmptyMask;
+    r.message = "no segmentation mask (" + std::string(ToString(segmentation.status)) + ")";
+    return r;
+  }
+  const GlobalRegistrationOptions& o = registration.options();
+  auto selection = [&o](const RegistrationResult& r) {
+    return r.fitness + (o.select_by_color ? o.color_weight * r.color_ncc : 0.0);
+  };
+  RegistrationResult first = registration.Register(live, segmentation.mask);
+  RegistrationResult best;
+  bool have_best = false;
+  if (first.ok()) {
+    best = first;
+    have_best = true;
+  }
+  std::string refused;
+  for (std::size_t k = 0; k < segmentation.alternatives.size(); ++k) {
+    const SegmentationAlternative& alt = segmentation.alternatives[k];
+    RegistrationResult r = registration.Register(live, alt.mask);
+    if (!r.ok()) {
+      refused += "; candidate " + std::to_string(alt.candidate) + " (score " + Num(alt.score) +
+                 "): " + r.message;
+      continue;
+    }
+    if (!have_best || selection(r) > selection(best)) {
+      best = std::move(r);
+      have_best = true;
+      if (chosen != nullptr) *chosen = static_cast<int>(k);
+    }
+  }
+  if (have_best) return best;
+  if (!refused.empty()) first.message += " (the other candidates: " + refused.substr(2) + ")";
+  return first;
 }
 
 geometry::Pose BottleneckPriorFromGlobal(const geometry::Pose& X_RCg, const geometry::Pose& dX_CgO,

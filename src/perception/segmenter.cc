@@ -271,6 +271,64 @@ std::vector<std::vector<std::size_t>> Cluster(const camera::PointCloud& cloud, i
   return clusters;
 }
 
+// A part of a cluster standing on a support plane found inside it.
+struct SupportedPart {
+  camera::PointCloud cloud;
+  Plane plane;
+  double tilt_rad = 0.0;
+};
+
+// The cluster's parts that stand on planes inside it (ClusterSegmenterOptions::split_supports):
+// up to max_support_planes dominant planes, each fitted on the points the previous ones left;
+// a plane tilted at most support_max_tilt_rad from the table, with min_support_points inliers,
+// carries the cluster's points min_height_m..max_height_m above it, clustered again on the
+// lift grid. The support's own faces lie on or below its top, so they drop out.
+std::vector<SupportedPart> SplitOnSupports(const camera::PointCloud& cluster, const Plane& table,
+                                           int width, int height,
+                                           const ClusterSegmenterOptions& o) {
+  std::vector<SupportedPart> parts;
+  internal::PlaneFitParams params;
+  params.distance_m = o.plane_distance_m;
+  params.iterations = o.plane_ransac_iterations;
+  params.max_points = static_cast<std::size_t>(o.plane_fit_max_points);
+  std::vector<std::size_t> remaining(cluster.size());
+  for (std::size_t i = 0; i < remaining.size(); ++i) remaining[i] = i;
+  const double cos_max_tilt = std::cos(o.support_max_tilt_rad);
+  for (int k = 0; k < o.max_support_planes; ++k) {
+    if (remaining.size() < static_cast<std::size_t>(o.min_support_points)) break;
+    std::vector<Eigen::Vector3d> points;
+    points.reserve(remaining.size());
+    for (std::size_t i : remaining) points.push_back(cluster.points[i]);
+    const auto fit = internal::FitDominantPlane(points, params);
+    if (!fit) break;
+    const Plane& plane = fit->first;
+    std::vector<std::size_t> rest, above;
+    std::size_t inliers = 0;
+    for (std::size_t i : remaining) {
+      if (std::abs(plane.Height(cluster.points[i])) <= o.plane_distance_m) {
+        ++inliers;
+      } else {
+        rest.push_back(i);
+      }
+    }
+    if (inliers < static_cast<std::size_t>(o.min_support_points)) break;
+    const double cos_tilt = plane.normal.dot(table.normal);
+    if (cos_tilt >= cos_max_tilt) {
+      for (std::size_t i = 0; i < cluster.size(); ++i) {
+        const double h = plane.Height(cluster.points[i]);
+        if (h >= o.min_height_m && h <= o.max_height_m) above.push_back(i);
+      }
+      const camera::PointCloud on_plane = internal::Select(cluster, above);
+      for (const std::vector<std::size_t>& part : Cluster(on_plane, width, height, o)) {
+        parts.push_back(
+            {internal::Select(on_plane, part), plane, std::acos(std::min(1.0, cos_tilt))});
+      }
+    }
+    remaining = std::move(rest);
+  }
+  return parts;
+}
+
 // Full-resolution mask of a cluster lifted at o.stride_px: a pixel joins if one of the four
 // lift cells around it holds a cluster point at a similar depth and the pixel itself stands
 // above the table; then a closing fills holes of invalid depth.
@@ -373,6 +431,14 @@ void ClusterSegmenterOptions::Validate() const {
   Require(min_cluster_points >= 3, "min_cluster_points",
           "must be >= 3, got " + num(min_cluster_points));
   Require(max_clusters >= 1, "max_clusters", "must be >= 1, got " + num(max_clusters));
+  Require(max_support_planes >= 0, "max_support_planes",
+          "must be >= 0, got " + num(max_support_planes));
+  Require(support_max_tilt_rad >= 0.0 && support_max_tilt_rad < M_PI / 2, "support_max_tilt_rad",
+          "must be in [0, π/2), got " + num(support_max_tilt_rad));
+  Require(min_support_points >= 3, "min_support_points",
+          "must be >= 3, got " + num(min_support_points));
+  Require(split_min_size_ratio >= 1.0, "split_min_size_ratio",
+          "must be >= 1, got " + num(split_min_size_ratio));
   Require(hue_bins >= 1, "hue_bins", "must be >= 1, got " + num(hue_bins));
   Require(saturation_bins >= 1, "saturation_bins", "must be >= 1, got " + num(saturation_bins));
   Require(value_bins >= 1, "value_bins", "must be >= 1, got " + num(value_bins));
@@ -392,6 +458,7 @@ void ClusterSegmenterOptions::Validate() const {
           "must be in [0, 1], got " + num(min_score));
   Require(min_score_margin >= 0.0 && min_score_margin <= 1.0, "min_score_margin",
           "must be in [0, 1], got " + num(min_score_margin));
+  Require(max_alternatives >= 0, "max_alternatives", "must be >= 0, got " + num(max_alternatives));
   Require(mask_depth_tolerance_m > 0.0, "mask_depth_tolerance_m",
           "must be > 0, got " + num(mask_depth_tolerance_m));
   Require(mask_min_height_m >= 0.0, "mask_min_height_m",
@@ -491,12 +558,17 @@ SegmentationResult ClusterSegmenter::Segment(const camera::RgbdFrame& live) {
   Stopwatch score_watch;
   const ClusterSegmenterOptions& o = options_;
   const double log_max_ratio = std::log(o.max_size_ratio);
+  const double log_split_ratio = std::log(o.split_min_size_ratio);
   const double weight_sum = o.weight_color + o.weight_size + o.weight_shape;
+  const double dims_demo[3] = {demo_.height_m, demo_.major_extent_m, demo_.minor_extent_m};
+  // Every candidate's cloud and the plane it stands on (for its size and its mask).
   std::vector<camera::PointCloud> cluster_clouds;
+  std::vector<Plane> cluster_planes;
   cluster_clouds.reserve(clusters.size());
-  for (const std::vector<std::size_t>& indices : clusters) {
-    cluster_clouds.push_back(internal::Select(above.cloud, indices));
-    const ObjectSignature sig = Describe(cluster_clouds.back(), above.plane, o, false);
+  // Scores one candidate; `larger` receives whether a dimension exceeds the demo's by more
+  // than split_min_size_ratio (the cluster may hold the object and its support).
+  auto score_candidate = [&](const camera::PointCloud& cloud, const Plane& plane, bool* larger) {
+    const ObjectSignature sig = Describe(cloud, plane, o, false);
     ClusterCandidate c;
     c.num_points = sig.num_points;
     c.centroid_C = sig.centroid_C;
@@ -505,12 +577,13 @@ SegmentationResult ClusterSegmenter::Segment(const camera::RgbdFrame& live) {
     c.minor_extent_m = sig.minor_extent_m;
     // log ratios of [height, major, minor]; a degenerate dimension counts as a gate failure.
     const double dims_live[3] = {sig.height_m, sig.major_extent_m, sig.minor_extent_m};
-    const double dims_demo[3] = {demo_.height_m, demo_.major_extent_m, demo_.minor_extent_m};
     double sum_sq = 0.0;
     bool size_ok = true;
+    if (larger != nullptr) *larger = false;
     for (int k = 0; k < 3; ++k) {
       const double lr = std::log(std::max(dims_live[k], 1e-4) / std::max(dims_demo[k], 1e-4));
       size_ok = size_ok && std::abs(lr) <= log_max_ratio;
+      if (larger != nullptr && lr > log_split_ratio) *larger = true;
       sum_sq += lr * lr;
     }
     const double rms = std::sqrt(sum_sq / 3.0);
@@ -528,17 +601,41 @@ SegmentationResult ClusterSegmenter::Segment(const camera::RgbdFrame& live) {
       c.score = bound;
     } else {
       if (o.weight_shape > 0.0) {
-        c.shape_similarity = Intersection(MeanFpfh(cluster_clouds.back(), o), demo_.fpfh_histogram);
+        c.shape_similarity = Intersection(MeanFpfh(cloud, o), demo_.fpfh_histogram);
       }
       c.score = (o.weight_color * c.color_similarity + o.weight_size * c.size_similarity +
                  o.weight_shape * c.shape_similarity) /
                 weight_sum;
       c.passed_gates = true;
     }
-    r.candidates.push_back(c);
+    return c;
+  };
+  std::vector<int> to_split;  // Clusters larger than the demo object.
+  for (const std::vector<std::size_t>& indices : clusters) {
+    cluster_clouds.push_back(internal::Select(above.cloud, indices));
+    cluster_planes.push_back(above.plane);
+    bool larger = false;
+    r.candidates.push_back(score_candidate(cluster_clouds.back(), above.plane, &larger));
+    if (o.split_supports && larger) to_split.push_back(static_cast<int>(r.candidates.size()) - 1);
   }
-  // The best passes every gate; the runner-up is the next best of the clusters within the size
-  // gate (its score is an upper bound if it was pruned by the score bound).
+  for (int parent : to_split) {
+    for (SupportedPart& part : SplitOnSupports(cluster_clouds[static_cast<std::size_t>(parent)],
+                                               above.plane, width_, height_, o)) {
+      ClusterCandidate c = score_candidate(part.cloud, part.plane, nullptr);
+      c.parent = parent;
+      c.support_tilt_rad = part.tilt_rad;
+      r.candidates.push_back(c);
+      cluster_clouds.push_back(std::move(part.cloud));
+      cluster_planes.push_back(part.plane);
+    }
+  }
+  // The best passes every gate; the runner-up is the next best of the candidates within the
+  // size gate (its score is an upper bound if it was pruned by the score bound), leaving out
+  // the best's own parent and the other parts of it: they hold the same points.
+  auto family = [&r](int i) {
+    const int p = r.candidates[static_cast<std::size_t>(i)].parent;
+    return p < 0 ? i : p;
+  };
   int best = -1, second = -1;
   for (int i = 0; i < static_cast<int>(r.candidates.size()); ++i) {
     const ClusterCandidate& c = r.candidates[static_cast<std::size_t>(i)];
@@ -550,6 +647,7 @@ SegmentationResult ClusterSegmenter::Segment(const camera::RgbdFrame& live) {
   for (int i = 0; i < static_cast<int>(r.candidates.size()); ++i) {
     const ClusterCandidate& c = r.candidates[static_cast<std::size_t>(i)];
     if (i == best || c.rejected_by == "size") continue;
+    if (best >= 0 && family(i) == family(best)) continue;
     if (second < 0 || c.score > r.candidates[static_cast<std::size_t>(second)].score) second = i;
   }
   r.timings.score_ms = score_watch.ElapsedMs();
@@ -572,7 +670,38 @@ SegmentationResult ClusterSegmenter::Segment(const camera::RgbdFrame& live) {
   }
 
   Stopwatch mask_watch;
-  r.mask = ClusterMask(live, cluster_clouds[static_cast<std::size_t>(best)], above.plane, o);
+  const Plane& support = cluster_planes[static_cast<std::size_t>(best)];
+  r.support_plane_C << support.normal, support.offset;
+  r.mask = ClusterMask(live, cluster_clouds[static_cast<std::size_t>(best)], support, o);
+  // The alternatives: the best candidate of each other family that passed, best first.
+  std::vector<int> order;
+  for (int i = 0; i < static_cast<int>(r.candidates.size()); ++i) {
+    if (r.candidates[static_cast<std::size_t>(i)].passed_gates &&
+        r.candidates[static_cast<std::size_t>(i)].score >= o.min_score &&
+        family(i) != family(best)) {
+      order.push_back(i);
+    }
+  }
+  std::stable_sort(order.begin(), order.end(), [&r](int a, int b) {
+    return r.candidates[static_cast<std::size_t>(a)].score >
+           r.candidates[static_cast<std::size_t>(b)].score;
+  });
+  std::vector<int> families_taken;
+  for (int i : order) {
+    if (static_cast<int>(r.alternatives.size()) >= o.max_alternatives) break;
+    if (std::find(families_taken.begin(), families_taken.end(), family(i)) !=
+        families_taken.end()) {
+      continue;
+    }
+    families_taken.push_back(family(i));
+    SegmentationAlternative alt;
+    alt.candidate = i;
+    alt.score = r.candidates[static_cast<std::size_t>(i)].score;
+    const Plane& plane = cluster_planes[static_cast<std::size_t>(i)];
+    alt.support_plane_C << plane.normal, plane.offset;
+    alt.mask = ClusterMask(live, cluster_clouds[static_cast<std::size_t>(i)], plane, o);
+    r.alternatives.push_back(std::move(alt));
+  }
   r.timings.mask_ms = mask_watch.ElapsedMs();
   if (r.score - r.runner_up_score < o.min_score_margin) {
     r.status = SegmentationStatus::kAmbiguous;

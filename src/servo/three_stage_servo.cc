@@ -245,8 +245,10 @@ std::optional<Pose> ThreeStageServo::GlobalPrior(const StepInputs& in, StepRecor
     record->global_ms = WallMs(start);
     return std::nullopt;
   }
+  // The best candidate and the segmenter's alternatives, verified by registration (a look-alike
+  // distractor can outscore the task object in the segmenter; docs/stage1.md).
   const perception::RegistrationResult registration =
-      registration_->Register(*in.global, segmentation.mask);
+      perception::RegisterCandidates(*registration_, *in.global, segmentation);
   record->global_ms = WallMs(start);
   if (!registration.ok()) {
     record->event = "global registration refused: " + registration.message;

@@ -481,6 +481,12 @@ void Visit(Fields& f, perception::ClusterSegmenterOptions& o) {
   f.Number("mask_depth_tolerance_m", o.mask_depth_tolerance_m, Gt(0.0), "m");
   f.Number("mask_min_height_m", o.mask_min_height_m, Ge(0.0), "m");
   f.Integer("close_kernel_px", o.close_kernel_px, Ge(0), "px, 0, 1 or odd");
+  f.Flag("split_supports", o.split_supports);
+  f.Integer("max_support_planes", o.max_support_planes, Ge(0));
+  f.Number("support_max_tilt_rad", o.support_max_tilt_rad, ClosedOpen(0.0, M_PI / 2), "rad");
+  f.Integer("min_support_points", o.min_support_points, Ge(3));
+  f.Number("split_min_size_ratio", o.split_min_size_ratio, Ge(1.0));
+  f.Integer("max_alternatives", o.max_alternatives, Ge(0));
 }
 
 void Visit(Fields& f, perception::GlobalRegistrationOptions& o) {
@@ -517,6 +523,7 @@ void Visit(Fields& f, perception::GlobalRegistrationOptions& o) {
   f.Number("colored_icp_lambda_geometric", o.colored_icp_lambda_geometric, Closed(0.0, 1.0));
   f.Integer("icp_max_iterations", o.icp_max_iterations, Ge(1));
   f.Number("icp_relative_tolerance", o.icp_relative_tolerance, Gt(0.0));
+  f.Number("icp_runaway_fitness_drop", o.icp_runaway_fitness_drop, Closed(0.0, 1.0));
   f.Flag("select_by_color", o.select_by_color);
   f.Number("color_weight", o.color_weight, Ge(0.0));
   f.Number("score_tie", o.score_tie, Ge(0.0));
@@ -524,6 +531,13 @@ void Visit(Fields& f, perception::GlobalRegistrationOptions& o) {
   f.Number("max_inlier_rmse_m", o.max_inlier_rmse_m, Gt(0.0), "m");
   f.Number("min_color_ncc", o.min_color_ncc, Closed(-1.0, 1.0));
   f.Number("distinct_rotation_rad", o.distinct_rotation_rad, OpenClosed(0.0, M_PI), "rad");
+  f.Integer("support_yaw_hypotheses", o.support_yaw_hypotheses, Ge(0));
+  f.Integer("support_ring_px", o.support_ring_px, Ge(1), "px");
+  f.Integer("support_planes", o.support_planes, Ge(0));
+  f.Integer("support_min_points", o.support_min_points, Ge(3));
+  // Their order (min <= max) is checked by GlobalRegistrationOptions::Validate().
+  f.Number("support_min_tilt_rad", o.support_min_tilt_rad, ClosedOpen(0.0, M_PI / 2), "rad");
+  f.Number("support_max_tilt_rad", o.support_max_tilt_rad, ClosedOpen(0.0, M_PI / 2), "rad");
 }
 
 const std::vector<std::string> kFeatureTypes = {"sift", "orb", "akaze", "xfeat"};

@@ -18,6 +18,7 @@
 
 #include "odil/camera/rgbd_frame.h"
 #include "odil/geometry/pose.h"
+#include "odil/perception/segmenter.h"
 
 namespace odil::perception {
 
@@ -79,6 +80,24 @@ struct GlobalRegistrationOptions {
   /// paper's 4-DoF setting) when FPFH matches are poor; 8 steps leave at most 22.5° for ICP to
   /// close. 0 disables.
   int table_yaw_hypotheses = 8;
+  /// The support sweep, for an object lying tilted on a support (6-DoF changes): the plane the
+  /// live object rests on is fitted (RANSAC, the table's 8 mm band) to the live pixels in a
+  /// ring of support_ring_px around the live mask, up to support_planes planes (each on what
+  /// the previous left). A plane of at least support_min_points points tilted by
+  /// support_min_tilt_rad..support_max_tilt_rad from the table carries the object: the demo's
+  /// table normal is turned onto it (the object lay on the same face in the demo), the
+  /// footprints' centres (measured along each normal) are aligned, and the pose is turned by
+  /// k·360°/support_yaw_hypotheses about the support normal; the global hypotheses are also
+  /// turned by k·360°/yaw_hypotheses about it. Every rotation that takes the table normal onto
+  /// the support normal is one of these turns, so this covers the tilt as the table sweep
+  /// covers the yaw. 0 disables. A plane within support_min_tilt_rad of the table is the table
+  /// (or parallel to it): the table sweep already covers it. Measured in docs/stage1.md.
+  int support_yaw_hypotheses = 8;
+  int support_ring_px = 20;
+  int support_planes = 2;
+  int support_min_points = 40;
+  double support_min_tilt_rad = 0.05;
+  double support_max_tilt_rad = 0.785;
 
   // --- ICP: coarse for every initial pose, refine the best few, polish the winner ---
   /// Coarse: point-to-plane ICP of the coarse demo cloud onto the fine live cloud with
@@ -113,6 +132,15 @@ struct GlobalRegistrationOptions {
   int icp_max_iterations = 30;
   /// ICP stops when fitness and RMSE change by less than this (relative) between iterations.
   double icp_relative_tolerance = 1e-5;
+  /// Run-away guards. Point-to-plane ICP can run away when the overlap constrains a direction
+  /// poorly (a small object seen mostly through one face, a tilted object's partial view; it
+  /// then ends at fitness ~0). The coarse pass keeps its start when ICP lowers the fitness at
+  /// all; the polish keeps the refined pose when it lowers the fitness by more than
+  /// icp_runaway_fitness_drop (noise). The coloured refinement has no guard: it trades some
+  /// geometric overlap for the texture's alignment by design, a drift of it is caught by the
+  /// polish, and a guard there changed the 4dof results but none of the 6dof+ ones
+  /// (docs/stage1.md, "The ICP guards").
+  double icp_runaway_fitness_drop = 0.02;
 
   // --- Selection and acceptance ---
   /// Each refined hypothesis scores fitness + color_weight · NCC, NCC being the mean per-channel
@@ -163,9 +191,15 @@ enum class RegistrationStatus {
 const char* ToString(RegistrationStatus status);
 
 enum class HypothesisSource {
-  kFgr,         ///< Fast Global Registration on FPFH matches (then turned by yaw_step).
-  kRansac,      ///< RANSAC on FPFH matches (then turned by yaw_step).
+  /// Fast Global Registration on FPFH matches, turned by yaw_step · 360° / yaw_hypotheses about
+  /// the table normal; yaw_step ≥ yaw_hypotheses: turned by (yaw_step - yaw_hypotheses) steps
+  /// about a support normal (the support sweep).
+  kFgr,
+  kRansac,      ///< RANSAC on FPFH matches (turned as kFgr).
   kTableSweep,  ///< Footprint centres aligned, turned by yaw_step · 360° / table_yaw_hypotheses.
+  /// The table normal turned onto a support plane found around the live object, footprint
+  /// centres aligned, turned by yaw_step · 360° / support_yaw_hypotheses about that normal.
+  kSupportSweep,
 };
 const char* ToString(HypothesisSource source);
 
@@ -209,6 +243,9 @@ struct RegistrationResult {
   /// The refined hypotheses, best coarse score first (duplicates after the coarse pass and
   /// those outside refine_score_window dropped).
   std::vector<RegistrationHypothesis> hypotheses;
+  /// Support planes found around the live object (unit normals in Cg, towards the camera)
+  /// that fed the support sweep; empty when the object stands on the table.
+  std::vector<Eigen::Vector3d> support_normals_Cg;
   int demo_points = 0;  ///< After downsampling.
   int live_points = 0;
   RegistrationTimings timings;
@@ -245,6 +282,20 @@ class GlobalRegistration {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+/// Stage one with the candidates verified by registration: registers the segmentation's best
+/// mask and each of segmentation.alternatives, and returns the accepted result with the best
+/// selection score (fitness + color_weight · NCC, as among hypotheses). A look-alike
+/// distractor (the task object's shape with another print) can outscore the task object in the
+/// segmenter's colour histogram and size, and even pass the NCC gate (0.47 in simulation),
+/// while the task object's texture lines up better (0.84). `*chosen` (optional) receives -1 for
+/// the best mask, k for alternatives[k]. If every candidate is refused, returns the best mask's
+/// result with the others' refusals appended to its message; a segmentation without a mask
+/// gives kEmptyMask. Never throws for an expected failure.
+[[nodiscard]] RegistrationResult RegisterCandidates(const GlobalRegistration& registration,
+                                                    const camera::RgbdFrame& live,
+                                                    const SegmentationResult& segmentation,
+                                                    int* chosen = nullptr);
 
 /// Eq. (2): the bottleneck prior from the global camera,
 ///   X_RBt = X_RCg · δT^O_Cg · X_RCg⁻¹ · X_RB,

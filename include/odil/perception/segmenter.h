@@ -58,6 +58,24 @@ struct ClusterCandidate {
   /// Which gate rejected it: "size" (a dimension off by more than max_size_ratio), "score"
   /// (cannot reach min_score even with s_shape = 1, so FPFH was skipped), or "" if none.
   std::string rejected_by;
+  /// -1 for a cluster of the points above the table. Otherwise the index (into candidates) of
+  /// the cluster this candidate was split from: the part of that cluster standing on a support
+  /// plane found inside it (a block, a tilted board; see split_supports). Its height and
+  /// footprint are then measured from that plane, not from the table.
+  int parent = -1;
+  /// Angle between the plane the candidate stands on and the table plane (0 on the table).
+  double support_tilt_rad = 0.0;
+};
+
+/// A candidate other than the best, for a caller that verifies candidates (e.g. by
+/// registration against the demo object, RegisterCandidates in global_registration.h): a look-
+/// alike distractor can score above the task object on colour and size, which only the texture's
+/// alignment tells apart.
+struct SegmentationAlternative {
+  int candidate = -1;  ///< Index into SegmentationResult::candidates.
+  double score = 0.0;
+  cv::Mat mask;  ///< CV_8UC1 of the frame's size, 255 on the candidate.
+  Eigen::Vector4d support_plane_C = Eigen::Vector4d::Zero();  ///< As support_plane_C below.
 };
 
 struct SegmentationResult {
@@ -69,9 +87,18 @@ struct SegmentationResult {
   double score = 0.0;  ///< Best cluster's score (1 for a given mask).
   /// Second-best cluster's score (an upper bound if FPFH was skipped for it), 0 if there is none.
   double runner_up_score = 0.0;
-  int num_clusters = 0;                      ///< Clusters found above the table.
-  std::vector<ClusterCandidate> candidates;  ///< Every cluster, largest first.
-  int best_candidate = -1;                   ///< Index into candidates, -1 if none.
+  int num_clusters = 0;  ///< Clusters found above the table.
+  /// Every cluster above the table, largest first, then the candidates split from them on
+  /// support planes (ClusterCandidate::parent), in the order of their parents.
+  std::vector<ClusterCandidate> candidates;
+  int best_candidate = -1;  ///< Index into candidates, -1 if none.
+  /// The plane the best candidate stands on (camera frame; unit normal towards the camera,
+  /// n·p + d = 0 stored as (n, d)): the table, or the support it was split from. Zero if none.
+  Eigen::Vector4d support_plane_C = Eigen::Vector4d::Zero();
+  /// With status kOk or kAmbiguous: the next candidates that passed every gate and min_score,
+  /// best first, one per cluster (a cluster and the parts split from it hold the same points;
+  /// the best's own cluster is left out), at most ClusterSegmenterOptions::max_alternatives.
+  std::vector<SegmentationAlternative> alternatives;
   SegmentationTimings timings;
   bool ok() const { return status == SegmentationStatus::kOk; }
 };
@@ -141,6 +168,25 @@ struct ClusterSegmenterOptions {
   int min_cluster_points = 60;  ///< Smaller clusters (noise, edge fringes) are dropped.
   int max_clusters = 64;        ///< Largest clusters kept for scoring (bounds the run time).
 
+  // --- Supports: an object lying on another object (a block, a tilted board) ---
+  /// An object resting on a support touches it, so the two make one cluster above the table,
+  /// whose size and colour match neither (the 6dof+ condition: the object tilted on a block).
+  /// With split_supports, a cluster larger than the demo object (a dimension more than
+  /// split_min_size_ratio of the demo's) is searched for up to max_support_planes planes
+  /// (RANSAC with the table's band and iterations, each on the points the previous ones left);
+  /// a plane of at least min_support_points points whose normal is within
+  /// support_max_tilt_rad of the table's can carry an object: the cluster's points
+  /// min_height_m..max_height_m above it are clustered again, and each part becomes a candidate
+  /// measured from that plane. The unsplit cluster stays a candidate too, and the best score
+  /// wins (docs/stage1.md: the measured scores and timings).
+  bool split_supports = true;
+  int max_support_planes = 3;
+  /// 45°: steeper than any resting object tolerates with friction ~1 (tan 45° = 1), and
+  /// below the 60°+ of a tilted block's side faces.
+  double support_max_tilt_rad = 0.785;
+  int min_support_points = 60;
+  double split_min_size_ratio = 1.25;
+
   // --- Descriptors ---
   /// Colour histogram: hue x saturation bins for chromatic points; points with saturation below
   /// achromatic_saturation (grey, white, black: hue undefined) go to value_bins value bins.
@@ -177,6 +223,11 @@ struct ClusterSegmenterOptions {
   /// kAmbiguous when best - runner-up < this (0 disables the check: the caller reads the
   /// runner-up score).
   double min_score_margin = 0.0;
+  /// How many other candidates (passing the gates and min_score, one per cluster) the result
+  /// carries with their masks, for verification by registration (SegmentationAlternative). In
+  /// the simulated 4dof+ / 6dof+ scenes the task object was at most the 2nd best (a look-alike
+  /// distractor first); 3 leaves room. 0 disables.
+  int max_alternatives = 3;
 
   // --- Mask ---
   /// A full-resolution pixel joins the mask if a nearby cluster point (within one lift cell)
