@@ -25,6 +25,8 @@ void RegisterBenchMatchers(CLI::App& bench);
 void RegisterBenchRealdata(CLI::App& bench);
 /// `odil bench tasks`, `odil bench tasks-merge` (apps/odil/bench_tasks.cc).
 void RegisterBenchTasks(CLI::App& bench);
+/// `odil bench stage1` (apps/odil/bench_stage1.cc).
+void RegisterBenchStage1(CLI::App& bench);
 /// `odil pose` (apps/odil/pose_command.cc).
 void RegisterPoseCommand(CLI::App& app);
 /// `odil config show` (apps/odil/config_command.cc).

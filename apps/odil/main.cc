@@ -41,6 +41,7 @@ int main(int argc, char** argv) {
   odil::app::RegisterBenchMatchers(*bench);
   odil::app::RegisterBenchRealdata(*bench);
   odil::app::RegisterBenchTasks(*bench);
+  odil::app::RegisterBenchStage1(*bench);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

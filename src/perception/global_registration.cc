@@ -299,6 +299,8 @@ void GlobalRegistrationOptions::Validate() const {
   Require(duplicate_rotation_rad > 0.0, "duplicate_rotation_rad",
           "must be > 0, got " + Num(duplicate_rotation_rad));
   Require(color_weight >= 0.0, "color_weight", "must be >= 0, got " + Num(color_weight));
+  Require(candidate_color_weight >= 0.0, "candidate_color_weight",
+          "must be >= 0, got " + Num(candidate_color_weight));
   Require(score_tie >= 0.0, "score_tie", "must be >= 0, got " + Num(score_tie));
   Require(min_fitness >= 0.0 && min_fitness <= 1.0, "min_fitness",
           "must be in [0, 1], got " + Num(min_fitness));
@@ -746,8 +748,9 @@ RegistrationResult RegisterCandidates(const GlobalRegistration& registration,
     return r;
   }
   const GlobalRegistrationOptions& o = registration.options();
+  // Between masks (objects), the print decides more than the overlap (candidate_color_weight).
   auto selection = [&o](const RegistrationResult& r) {
-    return r.fitness + (o.select_by_color ? o.color_weight * r.color_ncc : 0.0);
+    return r.fitness + (o.select_by_color ? o.candidate_color_weight * r.color_ncc : 0.0);
   };
   RegistrationResult first = registration.Register(live, segmentation.mask);
   RegistrationResult best;

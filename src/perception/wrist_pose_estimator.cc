@@ -85,6 +85,9 @@ void WristPoseEstimatorOptions::Validate() const {
   ValidateFeatureMatcherPair(features, matcher);
   ransac.Validate();
   if (min_matches < 3) Throw("min_matches", ">= 3 (a rigid fit needs 3 points)", min_matches);
+  if (full_frame_max_features < 0) {
+    Throw("full_frame_max_features", ">= 0", full_frame_max_features);
+  }
   if (!(std::isfinite(min_depth_m) && min_depth_m > 0.0)) {
     Throw("min_depth_m", "finite and > 0 (m)", min_depth_m);
   }
@@ -149,7 +152,13 @@ WristPoseEstimator::WristPoseEstimator(const camera::RgbdFrame& bottleneck,
                                        const cv::Mat& bottleneck_mask,
                                        const WristPoseEstimatorOptions& options)
     : WristPoseEstimator(bottleneck, bottleneck_mask, options,
-                         MakeFeatureExtractor(options.features), MakeMatcher(options.matcher)) {}
+                         MakeFeatureExtractor(options.features), MakeMatcher(options.matcher)) {
+  if (options.full_frame_max_features > options.features.max_features) {
+    FeatureOptions full_frame = options.features;
+    full_frame.max_features = options.full_frame_max_features;
+    full_frame_extractor_ = MakeFeatureExtractor(full_frame);
+  }
+}
 
 WristPoseEstimator::WristPoseEstimator(const camera::RgbdFrame& bottleneck,
                                        const cv::Mat& bottleneck_mask,
@@ -267,7 +276,10 @@ WristEstimate WristPoseEstimator::EstimateOnce(const camera::RgbdFrame& live,
   std::vector<Match> matches;
   try {
     const Stopwatch t_features;
-    live_features = extractor_->ExtractInRoi(live.rgb, region, cv::Mat());
+    // The whole frame: a busy background must not take the object's share of the budget.
+    FeatureExtractor& extractor =
+        region == image && full_frame_extractor_ ? *full_frame_extractor_ : *extractor_;
+    live_features = extractor.ExtractInRoi(live.rgb, region, cv::Mat());
     t_features.Stop(&est.timing.features_ms, &est.timing.features_cpu_ms);
     est.num_live_features = static_cast<int>(live_features.size());
     const Stopwatch t_matching;

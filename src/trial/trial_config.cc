@@ -526,6 +526,7 @@ void Visit(Fields& f, perception::GlobalRegistrationOptions& o) {
   f.Number("icp_runaway_fitness_drop", o.icp_runaway_fitness_drop, Closed(0.0, 1.0));
   f.Flag("select_by_color", o.select_by_color);
   f.Number("color_weight", o.color_weight, Ge(0.0));
+  f.Number("candidate_color_weight", o.candidate_color_weight, Ge(0.0));
   f.Number("score_tie", o.score_tie, Ge(0.0));
   f.Number("min_fitness", o.min_fitness, Closed(0.0, 1.0));
   f.Number("max_inlier_rmse_m", o.max_inlier_rmse_m, Gt(0.0), "m");
@@ -617,6 +618,7 @@ void Visit(Fields& f, perception::WristPoseEstimatorOptions& o) {
   f.Integer("live_mask_margin_px", o.live_mask_margin_px, Ge(0), "px");
   f.Integer("live_roi_margin_px", o.live_roi_margin_px, Ge(0), "px");
   f.Flag("retry_full_frame_on_failure", o.retry_full_frame_on_failure);
+  f.Integer("full_frame_max_features", o.full_frame_max_features, Ge(0));
   f.Number("covariance_min_sigma_m", o.covariance_min_sigma_m, Ge(0.0), "m");
 }
 

@@ -156,19 +156,33 @@ struct GlobalRegistrationOptions {
   bool select_by_color = true;
   double color_weight = 0.5;
   double score_tie = 0.01;
+  /// Weight of NCC when RegisterCandidates compares the accepted results of different masks
+  /// (the segmenter's best and its alternatives): fitness + candidate_color_weight · NCC. Between
+  /// objects the question is which one carries the demo's print, and fitness also measures how
+  /// much of each is in view: a tilted or occluded task object overlaps the demo cloud less than
+  /// a look-alike lying fully visible on the table. Measured with `odil bench stage1 --trials 3`
+  /// (docs/bench-stage1.md), in the 8 scenes where two masks passed the gates the task object had
+  /// fitness 0.55-0.93 / NCC 0.78-0.92 and the look-alike 0.64-1.0 / 0.37-0.59; 0.5 chose the
+  /// look-alike twice (fitness margins 0.17 and 0.19), 1.0 never (smallest margin 0.06), 1.5
+  /// never (smallest margin 0.19). Ignored when select_by_color is false.
+  double candidate_color_weight = 1.5;
   /// Refuse the prior (the controller must not servo towards it) when the best hypothesis has
   ///  * fitness (fraction of demo points with a live point within icp_fine_correspondence_m)
   ///    below min_fitness (kLowFitness): in simulation the right pose scores 0.72-1.0 for turns
   ///    within ±60° (0.72 when the faces seen in the demo have half turned away), the box fitted
   ///    onto the mug 0.42-0.46, onto a thin bar 0.27;
-  ///  * inlier RMSE above max_inlier_rmse_m (kHighRmse): 2.1-2.9 mm in simulation; the 7.5 mm
-  ///    correspondence gate caps a random fit's RMSE at ~4.5 mm;
+  ///  * inlier RMSE above max_inlier_rmse_m (kHighRmse): 2.1-2.9 mm in simulation on a fully
+  ///    visible box on the table; on the trial scenes (`odil bench stage1`, 54 scenes) right
+  ///    poses measured median 2.8 mm, p90 3.8 mm, up to 5.6 mm on occluded or tilted views, and
+  ///    wrong ones median 3.2 mm, p90 4.5 mm: the 7.5 mm correspondence gate caps a random fit
+  ///    near 4.5 mm, so RMSE does not separate right from wrong and only catches a fit that is
+  ///    worse than random; 4.5 mm refused 4 right priors (fitness and NCC do the separating);
   ///  * colour NCC below min_color_ncc (kColorMismatch), checked only when the demo object is
   ///    textured (a colour channel's std above 2 % of full scale): the right pose scores
   ///    0.79-0.93, the box on the mug 0.00-0.19. A wrong object of the right shape passes the
   ///    geometric gates; its texture does not.
   double min_fitness = 0.5;
-  double max_inlier_rmse_m = 0.0045;
+  double max_inlier_rmse_m = 0.006;
   double min_color_ncc = 0.3;
   /// Two hypotheses whose refined poses differ by more than this rotation (rad) are "distinct";
   /// the best-scoring distinct rival is reported (flip diagnostics: a rival whose score is close
@@ -285,7 +299,7 @@ class GlobalRegistration {
 
 /// Stage one with the candidates verified by registration: registers the segmentation's best
 /// mask and each of segmentation.alternatives, and returns the accepted result with the best
-/// selection score (fitness + color_weight · NCC, as among hypotheses). A look-alike
+/// selection score (fitness + candidate_color_weight · NCC). A look-alike
 /// distractor (the task object's shape with another print) can outscore the task object in the
 /// segmenter's colour histogram and size, and even pass the NCC gate (0.47 in simulation),
 /// while the task object's texture lines up better (0.84). `*chosen` (optional) receives -1 for

@@ -144,6 +144,15 @@ struct WristPoseEstimatorOptions {
   // If a call with a live ROI fails, retry once on the whole frame (the object may have left the
   // ROI): costs a second extraction only in that case.
   bool retry_full_frame_on_failure = true;
+  // Cap on the live features when the whole frame is searched (no live ROI and no live mask:
+  // stage 1, or after the object was lost), instead of features.max_features. The detector keeps
+  // its strongest responses, and a high-contrast background (4dof+'s backdrops and table prints)
+  // then takes the whole budget: on place_in_cooker 6dof+ seed 1, with 500 the wrist camera made
+  // 0 inliers of 2-8 matches all the way to a right prior (6.9 mm off) and stage 1 gave up; with
+  // 2000, 28 inliers at 3.2 s and the trial succeeded. The matching costs more only on these
+  // frames (wrist step 21 -> 31 ms median there). <= features.max_features: no separate cap. Only
+  // the constructor that builds its extractor from `features` applies it.
+  int full_frame_max_features = 2000;
 
   // Floor on the per-point σ in the covariance (m): D405 depth noise at 0.3 m is ~1 mm, so a
   // smaller fitted σ (noiseless simulation, lucky frame) is not believed.
@@ -195,6 +204,8 @@ class WristPoseEstimator {
 
   WristPoseEstimatorOptions options_;
   std::unique_ptr<FeatureExtractor> extractor_;
+  /// extractor_ with full_frame_max_features, or null (then extractor_ is used).
+  std::unique_ptr<FeatureExtractor> full_frame_extractor_;
   std::unique_ptr<Matcher> matcher_;
   camera::RgbdFrame bottleneck_;
   cv::Mat bottleneck_mask_;

@@ -484,6 +484,39 @@ TEST(WristPoseEstimator, LiveRoiFromThePreviousEstimate) {
             WristEstimateStatus::kTooFewMatches);
 }
 
+TEST(WristPoseEstimator, FullFrameSearchHasItsOwnFeatureBudget) {
+  // Without a ROI or live mask the detector's strongest responses anywhere in the frame are
+  // kept: with a small budget the textured table takes much of it. full_frame_max_features
+  // gives the whole-frame search a larger budget; inside a ROI the usual cap holds.
+  const Fixture& f = SharedFixture();
+  const Viewpoint vp = Viewpoints()[1];
+  const Pose X_WCw = LookAt(vp.eye, vp.target, vp.roll);
+  const Render live = RenderView(DefaultScene(), X_WCw);
+  WristPoseEstimatorOptions tight;
+  tight.features.max_features = 60;
+  tight.full_frame_max_features = 0;  // Off: the 60 strongest in the whole frame.
+  WristPoseEstimatorOptions wide = tight;
+  wide.full_frame_max_features = 600;
+  WristPoseEstimator capped(f.bottleneck.frame, f.bottleneck.object_mask, tight);
+  WristPoseEstimator budgeted(f.bottleneck.frame, f.bottleneck.object_mask, wide);
+  const WristEstimate a = capped.Estimate(live.frame);
+  const WristEstimate b = budgeted.Estimate(live.frame);
+  EXPECT_LE(a.num_live_features, 60);
+  EXPECT_GT(b.num_live_features, 60);
+  EXPECT_LE(b.num_live_features, 600);
+  ASSERT_TRUE(b.ok()) << b.message;
+  EXPECT_GT(b.num_inliers, a.num_inliers);
+  std::printf("[ stage2   ] whole frame, budget 60: %d features, %d inliers; 600: %d, %d\n",
+              a.num_live_features, a.num_inliers, b.num_live_features, b.num_inliers);
+  // In the previous estimate's ROI the usual cap applies.
+  const WristEstimate in_roi = budgeted.Estimate(live.frame, cv::Mat(), b.live_object_roi);
+  ASSERT_FALSE(in_roi.retried_full_frame) << in_roi.message;
+  EXPECT_LE(in_roi.num_live_features, 60);
+  WristPoseEstimatorOptions bad;
+  bad.full_frame_max_features = -1;
+  EXPECT_THROW(bad.Validate(), std::invalid_argument);
+}
+
 TEST(WristPoseEstimator, BadInputGivesStatusesNotCrashes) {
   const Fixture& f = SharedFixture();
   WristPoseEstimator est(f.bottleneck.frame, f.bottleneck.object_mask);

@@ -168,7 +168,8 @@ INSTANTIATE_TEST_SUITE_P(Matchers, XFeatStages,
 // The same stages built from their options alone (FeatureOptions.type = "xfeat", MatcherOptions
 // .type = the parameter, weights_dir), as the servo and the CLI build them: MakeFeatureExtractor
 // / MakeMatcher dispatch to the learned factories. "mnn_ratio" (the classical matcher on XFeat
-// descriptors) is a valid pairing too. The budget is FeatureOptions' 500 keypoints.
+// descriptors) is a valid pairing too. The budget is FeatureOptions' 500 keypoints, and
+// full_frame_max_features on the whole frame.
 class XFeatStagesFromOptions : public ::testing::TestWithParam<const char*> {
  protected:
   void SetUp() override {
@@ -195,7 +196,9 @@ TEST_P(XFeatStagesFromOptions, WristPoseEstimatorRecoversDelta) {
   const WristEstimate e = estimator.Estimate(live.frame);
   ASSERT_TRUE(e.ok()) << ToString(e.status) << ": " << e.message;
   EXPECT_LE(e.num_bottleneck_features, options.features.max_features);
-  EXPECT_LE(e.num_live_features, options.features.max_features);
+  // The whole frame was searched (no ROI): its own budget applies (full_frame_max_features).
+  EXPECT_LE(e.num_live_features,
+            std::max(options.features.max_features, options.full_frame_max_features));
   const double dt = geometry::TranslationDistance(e.X_CwCwB, delta);
   const double dr = geometry::RotationDistance(e.X_CwCwB, delta);
   std::printf(
