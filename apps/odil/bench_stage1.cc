@@ -123,16 +123,10 @@ int PixelsOf(const cv::Mat& object_ids, int object) {
   return n;
 }
 
-/// The demonstration of `task_name`: loaded from --demos, else recorded (seed 0, as `odil
-/// demo` and `bench tasks`) into the output's demos/ folder.
-demo::Demonstration DemoFor(const std::string& task_name, const BenchStage1Args& args,
-                            const trial::TrialOptions& options, const config::OutputDir& out,
-                            const ProgressLine& log) {
-  if (!args.demos.empty()) {
-    const fs::path dir = fs::path(args.demos) / task_name;
-    log.Line("demo " + task_name + ": " + dir.string());
-    return demo::LoadDemonstration(dir);
-  }
+/// The demonstration of `task_name`, recorded (seed 0, as `odil demo` and `bench tasks`) into
+/// the output's demos/ folder.
+demo::Demonstration DemoFor(const std::string& task_name, const trial::TrialOptions& options,
+                            const config::OutputDir& out, const ProgressLine& log) {
   const auto t0 = Clock::now();
   const tasks::TaskSpec task = tasks::LoadTask(task_name);
   sim::WorldOptions world_options = options.world;
@@ -400,20 +394,27 @@ void Run(const BenchStage1Args& args) {
   std::vector<tasks::TaskSpec> specs;
   for (const std::string& t : task_names) specs.push_back(tasks::LoadTask(t));
 
+  auto joined = [](const std::vector<std::string>& items) {
+    std::string text;
+    for (const std::string& item : items) text += (text.empty() ? "" : ",") + item;
+    return text;
+  };
   std::vector<std::string> argv = {"odil", "bench", "stage1", "--trials", std::to_string(trials)};
-  if (!args.tasks.empty()) argv.insert(argv.end(), {"--tasks", args.tasks.front()});
-  for (std::size_t i = 1; i < args.tasks.size(); ++i) argv.back() += "," + args.tasks[i];
-  if (!args.conditions.empty()) {
-    std::string joined;
-    for (const std::string& c : condition_names) joined += (joined.empty() ? "" : ",") + c;
-    argv.insert(argv.end(), {"--conditions", joined});
-  }
+  if (!args.tasks.empty()) argv.insert(argv.end(), {"--tasks", joined(task_names)});
+  if (!args.conditions.empty()) argv.insert(argv.end(), {"--conditions", joined(condition_names)});
   argv.insert(argv.end(), {"--first-seed", std::to_string(args.first_seed)});
   if (!args.demos.empty()) argv.insert(argv.end(), {"--demos", args.demos});
   if (!args.config.empty()) argv.insert(argv.end(), {"--config", args.config});
   argv.insert(argv.end(), {"--out", args.out});
   const std::string command = ShellJoin(argv);
 
+  // Given demos are loaded first: a missing or corrupt one is refused before any folder exists.
+  std::map<std::string, demo::Demonstration> given_demos;
+  if (!args.demos.empty()) {
+    for (const tasks::TaskSpec& task : specs) {
+      given_demos.emplace(task.name, demo::LoadDemonstration(fs::path(args.demos) / task.name));
+    }
+  }
   config::OutputDir out(args.out, args.force);  // Before the run: fail fast on user data.
   const ProgressLine log(args.quiet ? ProgressLine::kQuiet : ProgressLine::kNormal,
                          "[bench stage1] ");
@@ -423,7 +424,12 @@ void Run(const BenchStage1Args& args) {
   std::vector<SceneScore> scores;
   const int total = static_cast<int>(specs.size() * conditions.size()) * trials;
   for (const tasks::TaskSpec& task : specs) {
-    const demo::Demonstration demo = DemoFor(task.name, args, options, out, log);
+    const demo::Demonstration demo = given_demos.count(task.name) != 0
+                                         ? given_demos.at(task.name)
+                                         : DemoFor(task.name, options, out, log);
+    if (given_demos.count(task.name) != 0) {
+      log.Line("demo " + task.name + ": " + (fs::path(args.demos) / task.name).string());
+    }
     perception::ClusterSegmenter segmenter(demo.global.frame, demo.global.mask,
                                            options.servo.segmenter);
     const perception::GlobalRegistration registration(demo.global.frame, demo.global.mask,

@@ -329,6 +329,33 @@ std::vector<SupportedPart> SplitOnSupports(const camera::PointCloud& cluster, co
   return parts;
 }
 
+// The parts of a cluster that carry the demo object's colours (ClusterSegmenterOptions::
+// split_by_color): histogram back-projection with the ratio weight min(1, p_demo / p_cluster)
+// per colour bin, the points of weight >= color_split_min_weight clustered again on the lift grid.
+std::vector<camera::PointCloud> SplitByColor(const camera::PointCloud& cluster,
+                                             const std::vector<double>& demo_histogram, int width,
+                                             int height, const ClusterSegmenterOptions& o) {
+  std::vector<camera::PointCloud> parts;
+  if (cluster.colors.size() != cluster.size()) return parts;
+  const std::vector<double> own = ColorHistogram(cluster, o);
+  std::vector<std::size_t> kept;
+  for (std::size_t i = 0; i < cluster.size(); ++i) {
+    const std::size_t bin = static_cast<std::size_t>(ColorBin(cluster.colors[i], o));
+    // own[bin] > 0: this point is in it.
+    if (std::min(1.0, demo_histogram[bin] / own[bin]) >= o.color_split_min_weight) {
+      kept.push_back(i);
+    }
+  }
+  // Nothing (or next to nothing: shading, edge fringes) to split off: the part would be the
+  // cluster, already a candidate, scored again.
+  if (kept.empty() || kept.size() * 10 >= cluster.size() * 9) return parts;
+  const camera::PointCloud colored = internal::Select(cluster, kept);
+  for (const std::vector<std::size_t>& part : Cluster(colored, width, height, o)) {
+    parts.push_back(internal::Select(colored, part));
+  }
+  return parts;
+}
+
 // Full-resolution mask of a cluster lifted at o.stride_px: a pixel joins if one of the four
 // lift cells around it holds a cluster point at a similar depth and the pixel itself stands
 // above the table; then a closing fills holes of invalid depth.
@@ -439,6 +466,8 @@ void ClusterSegmenterOptions::Validate() const {
           "must be >= 3, got " + num(min_support_points));
   Require(split_min_size_ratio >= 1.0, "split_min_size_ratio",
           "must be >= 1, got " + num(split_min_size_ratio));
+  Require(color_split_min_weight > 0.0 && color_split_min_weight <= 1.0, "color_split_min_weight",
+          "must be in (0, 1], got " + num(color_split_min_weight));
   Require(hue_bins >= 1, "hue_bins", "must be >= 1, got " + num(hue_bins));
   Require(saturation_bins >= 1, "saturation_bins", "must be >= 1, got " + num(saturation_bins));
   Require(value_bins >= 1, "value_bins", "must be >= 1, got " + num(value_bins));
@@ -616,9 +645,24 @@ SegmentationResult ClusterSegmenter::Segment(const camera::RgbdFrame& live) {
     cluster_planes.push_back(above.plane);
     bool larger = false;
     r.candidates.push_back(score_candidate(cluster_clouds.back(), above.plane, &larger));
-    if (o.split_supports && larger) to_split.push_back(static_cast<int>(r.candidates.size()) - 1);
+    if ((o.split_supports || o.split_by_color) && larger) {
+      to_split.push_back(static_cast<int>(r.candidates.size()) - 1);
+    }
   }
   for (int parent : to_split) {
+    if (!o.split_by_color) break;
+    for (camera::PointCloud& part :
+         SplitByColor(cluster_clouds[static_cast<std::size_t>(parent)], demo_.color_histogram,
+                      width_, height_, o)) {
+      ClusterCandidate c = score_candidate(part, above.plane, nullptr);
+      c.parent = parent;
+      r.candidates.push_back(c);
+      cluster_clouds.push_back(std::move(part));
+      cluster_planes.push_back(above.plane);
+    }
+  }
+  for (int parent : to_split) {
+    if (!o.split_supports) break;
     for (SupportedPart& part : SplitOnSupports(cluster_clouds[static_cast<std::size_t>(parent)],
                                                above.plane, width_, height_, o)) {
       ClusterCandidate c = score_candidate(part.cloud, part.plane, nullptr);

@@ -486,6 +486,8 @@ void Visit(Fields& f, perception::ClusterSegmenterOptions& o) {
   f.Number("support_max_tilt_rad", o.support_max_tilt_rad, ClosedOpen(0.0, M_PI / 2), "rad");
   f.Integer("min_support_points", o.min_support_points, Ge(3));
   f.Number("split_min_size_ratio", o.split_min_size_ratio, Ge(1.0));
+  f.Flag("split_by_color", o.split_by_color);
+  f.Number("color_split_min_weight", o.color_split_min_weight, OpenClosed(0.0, 1.0));
   f.Integer("max_alternatives", o.max_alternatives, Ge(0));
 }
 

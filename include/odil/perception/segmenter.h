@@ -60,8 +60,9 @@ struct ClusterCandidate {
   std::string rejected_by;
   /// -1 for a cluster of the points above the table. Otherwise the index (into candidates) of
   /// the cluster this candidate was split from: the part of that cluster standing on a support
-  /// plane found inside it (a block, a tilted board; see split_supports). Its height and
-  /// footprint are then measured from that plane, not from the table.
+  /// plane found inside it (a block, a tilted board; see split_supports; its height and
+  /// footprint are then measured from that plane, not from the table), or the part carrying the
+  /// demo object's colours (split_by_color; support_tilt_rad 0, measured from the table).
   int parent = -1;
   /// Angle between the plane the candidate stands on and the table plane (0 on the table).
   double support_tilt_rad = 0.0;
@@ -88,8 +89,9 @@ struct SegmentationResult {
   /// Second-best cluster's score (an upper bound if FPFH was skipped for it), 0 if there is none.
   double runner_up_score = 0.0;
   int num_clusters = 0;  ///< Clusters found above the table.
-  /// Every cluster above the table, largest first, then the candidates split from them on
-  /// support planes (ClusterCandidate::parent), in the order of their parents.
+  /// Every cluster above the table, largest first, then the candidates split from them by colour
+  /// and then those split on support planes (ClusterCandidate::parent), each in the order of
+  /// their parents.
   std::vector<ClusterCandidate> candidates;
   int best_candidate = -1;  ///< Index into candidates, -1 if none.
   /// The plane the best candidate stands on (camera frame; unit normal towards the camera,
@@ -186,6 +188,18 @@ struct ClusterSegmenterOptions {
   double support_max_tilt_rad = 0.785;
   int min_support_points = 60;
   double split_min_size_ratio = 1.25;
+  /// An object touching another of other colours on the table (uncover_scissor's sleeve lying
+  /// against the scissors' handle) also makes one cluster larger than the demo object. With
+  /// split_by_color, such a cluster (the same size test) is also split by the demo's colours:
+  /// each point's colour bin gets the ratio weight min(1, p_demo(bin) / p_cluster(bin)) (histogram
+  /// back-projection), the points of weight >= color_split_min_weight are clustered again on the
+  /// lift grid, and each part becomes a candidate measured from the table (ClusterCandidate::parent
+  /// is the cluster). On a cluster that is half task object, half something else, the object's
+  /// bins weigh ~1 and the other's ~0; on the task object alone every bin weighs ~1, and a split
+  /// that keeps 90 % of the points or more adds no candidate. Measured: uncover_scissor 4dof seed 3, a 211 x 49 mm cluster
+  /// (the demo's sleeve: 91 x 35) refused by the size gate, the sleeve split from it.
+  bool split_by_color = true;
+  double color_split_min_weight = 0.5;
 
   // --- Descriptors ---
   /// Colour histogram: hue x saturation bins for chromatic points; points with saturation below

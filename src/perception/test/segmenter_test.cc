@@ -116,6 +116,42 @@ TEST_F(ClusterSegmenterTest, AmbiguousWhenTwoCopiesAreVisible) {
   EXPECT_GT(p.runner_up_score, 0.8);
 }
 
+TEST_F(ClusterSegmenterTest, SplitsTheTaskObjectFromATouchingObjectByColour) {
+  // The task box 2 mm from a longer green box: one cluster above the table, 2.7x the demo
+  // object's length, which the size gate refuses; split_by_color recovers the red part.
+  SynthScene live = BaseScene();
+  live.boxes = {ColoredBox(kTaskColor, kTaskHalf, 0.0, 0.0, 0.0),
+                ColoredBox(kOtherColor, Eigen::Vector3d(0.1, 0.05, 0.025), 0.06 + 0.1 + 0.002,
+                           0.0, 0.0)};
+  cv::Mat labels;
+  const camera::RgbdFrame frame = Render(live, &labels, 4);
+  ClusterSegmenterOptions off;
+  off.split_by_color = false;
+  const SegmentationResult merged = ClusterSegmenter(demo_frame_, demo_mask_, off).Segment(frame);
+  ASSERT_EQ(merged.num_clusters, 1) << "the two boxes must touch for this test";
+  EXPECT_FALSE(merged.ok()) << "without the split the merged cluster was accepted";
+  const SegmentationResult r = ClusterSegmenter(demo_frame_, demo_mask_).Segment(frame);
+  ASSERT_TRUE(r.ok()) << r.message;
+  const ClusterCandidate& best = r.candidates[static_cast<std::size_t>(r.best_candidate)];
+  EXPECT_EQ(best.parent, 0);
+  EXPECT_DOUBLE_EQ(best.support_tilt_rad, 0.0);
+  const double iou = IoU(r.mask, LabelMask(labels, 0));
+  std::printf("task box split by colour from a touching box: IoU %.3f, score %.3f\n", iou,
+              r.score);
+  EXPECT_GT(iou, kMinIoU);
+}
+
+TEST_F(ClusterSegmenterTest, AColourSplitOfTheTaskObjectAloneAddsNothing) {
+  // Every colour bin of the task box alone weighs ~1: no part is split off it, even when it is
+  // larger than the demo's (a candidate that equals its parent would only be scored twice).
+  SynthScene live = BaseScene();
+  live.boxes = {ColoredBox(kTaskColor, kTaskHalf * 1.5, 0.0, 0.0, 0.2)};
+  const SegmentationResult r =
+      ClusterSegmenter(demo_frame_, demo_mask_).Segment(Render(live, nullptr, 5));
+  ASSERT_EQ(r.num_clusters, 1);
+  for (const ClusterCandidate& c : r.candidates) EXPECT_EQ(c.parent, -1);
+}
+
 TEST_F(ClusterSegmenterTest, EmptyTableIsObjectNotVisible) {
   SynthScene live = BaseScene();
   const SegmentationResult r =

@@ -79,6 +79,7 @@ TEST(TiltedSupport, SegmenterSplitsTheBoxFromItsSupport) {
   ClusterSegmenter seg(demo.frame, demo.mask);
   ClusterSegmenterOptions unsplit_options;
   unsplit_options.split_supports = false;
+  unsplit_options.split_by_color = false;  // The support's colours differ: that splits it too.
   ClusterSegmenter unsplit(demo.frame, demo.mask, unsplit_options);
   std::uint64_t seed = 20;
   for (const TiltCase& c : kTiltCases) {
