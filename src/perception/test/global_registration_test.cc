@@ -187,6 +187,57 @@ TEST_F(GlobalRegistrationTest, RefusesTheSameShapeWithAnotherTexture) {
   EXPECT_GT(r.fitness, reg.options().min_fitness);  // The geometric gates alone would accept it.
 }
 
+TEST_F(GlobalRegistrationTest, CandidatesAreRankedByThePrintMoreThanByTheOverlap) {
+  // The task box, partly hidden (its live mask cut: an occluder), and a look-alike of the same
+  // shape and face colours with another cell print, fully in view: both pass the gates. The
+  // look-alike overlaps the demo cloud more; candidate_color_weight lets the print decide.
+  SynthBox task = TaskBox(0.1, 0.06, 0.3 + 0.2);
+  SynthBox look_alike = TaskBox(-0.12, -0.08, 0.3 - 0.1);
+  look_alike.texture = 5;
+  const std::vector<SynthBox> boxes = {task, look_alike};
+  const View live = RenderView(boxes, 0, 41);
+  const View other = RenderView(boxes, 1, 41);
+  cv::Mat hidden = live.mask.clone();  // The right 40 % of the task box hidden.
+  const cv::Rect box = cv::boundingRect(hidden);
+  const int cut = box.x + box.width * 6 / 10;
+  hidden(cv::Rect(cut, box.y, box.x + box.width - cut, box.height)).setTo(0);
+  const GlobalRegistration reg(demo_.frame, demo_.mask);
+  const RegistrationResult r_task = reg.Register(live.frame, hidden);
+  const RegistrationResult r_other = reg.Register(live.frame, other.mask);
+  std::printf("partly hidden task box: %s fitness %.3f NCC %.3f; look-alike: %s fitness %.3f "
+              "NCC %.3f\n",
+              ToString(r_task.status), r_task.fitness, r_task.color_ncc, ToString(r_other.status),
+              r_other.fitness, r_other.color_ncc);
+  ASSERT_TRUE(r_task.ok()) << r_task.message;
+  ASSERT_TRUE(r_other.ok()) << "the look-alike must pass the gates for this test: " << r_other.message;
+  // The situation of the trial scenes: the look-alike overlaps more, the task object's print
+  // lines up better, by enough that the hypotheses' weight would pick the look-alike.
+  ASSERT_GT(r_other.fitness - r_task.fitness,
+            reg.options().color_weight * (r_task.color_ncc - r_other.color_ncc));
+
+  SegmentationResult segmentation;
+  segmentation.status = SegmentationStatus::kOk;
+  segmentation.mask = other.mask;  // The segmenter's best: the look-alike.
+  SegmentationAlternative alternative;
+  alternative.candidate = 1;
+  alternative.mask = hidden;
+  segmentation.alternatives.push_back(alternative);
+  int chosen = -2;
+  const RegistrationResult r = RegisterCandidates(reg, live.frame, segmentation, &chosen);
+  ASSERT_TRUE(r.ok()) << r.message;
+  EXPECT_EQ(chosen, 0);  // alternatives[0]: the task box.
+  const ObjectError e = ErrorAtObject(r.dX_CgO, demo_, live);
+  EXPECT_LT(e.translation_m, kTranslationTolerance);
+  EXPECT_LT(e.rotation_rad, kRotationTolerance);
+
+  // Control: ranked like the hypotheses (weight 0.5), the look-alike wins.
+  GlobalRegistrationOptions hypotheses_weight;
+  hypotheses_weight.candidate_color_weight = hypotheses_weight.color_weight;
+  const GlobalRegistration old_rule(demo_.frame, demo_.mask, hypotheses_weight);
+  EXPECT_TRUE(RegisterCandidates(old_rule, live.frame, segmentation, &chosen).ok());
+  EXPECT_EQ(chosen, -1);
+}
+
 TEST(GlobalRegistration, PlainObjectSkipsTheColourGate) {
   SynthBox plain = TaskBox(0.0, 0.0, 0.3);
   plain.texture = 0;
