@@ -191,6 +191,9 @@ json TrialResultToJson(const trial::TrialResult& r, const std::string& demo_path
               {"measurements", measurements}}},
             {"wall_s", r.wall_s}};
   if (r.servo.X_RBt) j["servo"]["X_RBt"] = PoseToJson(*r.servo.X_RBt);
+  json final_poses = json::object();
+  for (const auto& [name, X_R_name] : r.final_poses_true) final_poses[name] = PoseToJson(X_R_name);
+  j["evaluation"]["final_poses_true"] = std::move(final_poses);
   return j;
 }
 

@@ -41,8 +41,15 @@ randomization:
   objects: [rack]
   yaw_deg: 60
   offset: [0.06, 0.08]
+# Measured from where the rack lay when the trial began (relative_to: start). In the demo and
+# under 4-DoF that is the table, so the two read as "8 cm above the table, within 8 deg of
+# level". Under 6-DoF+ the rack starts on a support, raised and tilted by up to 30 deg; the
+# adapted lift (Eq. 1) moves it along its own tilted up, so it ends as tilted as it lay. What the
+# predicate then asks is what the coordination decides: both handles raised together (one end
+# lifted 12 cm before the other turns the rack by over 20 deg) and the rack lifted, not left on
+# the support it started on.
 success:
   hold_s: 1.0
   all:
-    - {above: {object: rack, height: 0.08}}       # lifted: its bottom is 8 cm above the table
-    - {upright: {object: rack, max_tilt_deg: 8}}  # level
+    - {above: {object: rack, height: 0.08, relative_to: start}}       # lifted 8 cm
+    - {upright: {object: rack, max_tilt_deg: 8, relative_to: start}}  # kept as level as it lay

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <sstream>
+#include <stdexcept>
 
 namespace odil::tasks {
 
@@ -21,27 +22,44 @@ std::string Format(double value) {
   return s.str();
 }
 
-Measurement Measure(const sim::World& world, const SuccessCondition& c) {
+// The object's pose when the trial began (a from_start condition).
+const Pose& StartPose(const SuccessCondition& c, const StartPoses* start) {
+  if (start != nullptr) {
+    const auto it = start->find(c.a.object);
+    if (it != start->end()) return it->second;
+  }
+  throw std::invalid_argument("condition " + c.label + " is measured from the start pose of '" +
+                              c.a.object + "', which was not recorded (tasks::RecordStartPoses)");
+}
+
+Measurement Measure(const sim::World& world, const SuccessCondition& c,
+                    const StartPoses* start) {
   Measurement m;
   m.label = c.label;
   switch (c.kind) {
     case ConditionKind::kAbove: {
-      m.value = PointInRobot(world, c.a).z();
+      const double z_start_m = c.from_start ? (StartPose(c, start) * c.a.p_OQ).z() : 0.0;
+      m.value = PointInRobot(world, c.a).z() - z_start_m;
       m.threshold = c.height_m;
       m.unit = "m";
       m.ok = m.value >= m.threshold;
-      m.detail = "height " + Format(m.value) + " m, needs >= " + Format(m.threshold) + " m";
+      m.detail = std::string(c.from_start ? "raised " : "height ") + Format(m.value) +
+                 " m, needs >= " + Format(m.threshold) + " m";
       break;
     }
     case ConditionKind::kUpright: {
       const Eigen::Vector3d z_R =
           world.ObjectPose(c.a.object).rotation() * Eigen::Vector3d::UnitZ();
-      m.value = std::acos(std::clamp(z_R.z(), -1.0, 1.0));
+      const Eigen::Vector3d reference_R = c.from_start
+                                              ? StartPose(c, start).rotation() * Eigen::Vector3d::UnitZ()
+                                              : Eigen::Vector3d::UnitZ();
+      m.value = std::acos(std::clamp(z_R.dot(reference_R), -1.0, 1.0));
       m.threshold = c.max_tilt_rad;
       m.unit = "rad";
       m.ok = m.value <= m.threshold;
-      m.detail = "tilt " + Format(m.value * 180.0 / M_PI) + " deg, allowed " +
-                 Format(m.threshold * 180.0 / M_PI) + " deg";
+      m.detail = std::string(c.from_start ? "tilted " : "tilt ") +
+                 Format(m.value * 180.0 / M_PI) + " deg" + (c.from_start ? " from the start" : "") +
+                 ", allowed " + Format(m.threshold * 180.0 / M_PI) + " deg";
       break;
     }
     case ConditionKind::kInside: {
@@ -78,11 +96,20 @@ Measurement Measure(const sim::World& world, const SuccessCondition& c) {
 
 }  // namespace
 
-ConditionCheck CheckConditions(const sim::World& world, const SuccessSpec& success) {
+StartPoses RecordStartPoses(const sim::World& world, const SuccessSpec& success) {
+  StartPoses start;
+  for (const SuccessCondition& c : success.all) {
+    if (c.from_start) start.emplace(c.a.object, world.ObjectPose(c.a.object));
+  }
+  return start;
+}
+
+ConditionCheck CheckConditions(const sim::World& world, const SuccessSpec& success,
+                               const StartPoses* start) {
   ConditionCheck check;
   check.ok = true;
   for (const SuccessCondition& c : success.all) {
-    check.measurements.push_back(Measure(world, c));
+    check.measurements.push_back(Measure(world, c, start));
     const Measurement& m = check.measurements.back();
     if (!m.ok && check.ok) {
       check.ok = false;
@@ -92,13 +119,13 @@ ConditionCheck CheckConditions(const sim::World& world, const SuccessSpec& succe
   return check;
 }
 
-Outcome Evaluate(sim::World& world, const TaskSpec& task) {
+Outcome Evaluate(sim::World& world, const TaskSpec& task, const StartPoses* start) {
   const double period_s = world.options().control_period_s;
   const int checks =
       std::max(0, static_cast<int>(std::ceil(task.success.hold_s / period_s - 1e-9)));
   Outcome out;
   for (int k = 0;; ++k) {
-    const ConditionCheck check = CheckConditions(world, task.success);
+    const ConditionCheck check = CheckConditions(world, task.success, start);
     out.measurements = check.measurements;
     if (!check.ok) {
       out.success = false;

@@ -167,6 +167,17 @@ struct Parser {
     return a;
   }
 
+  // `relative_to: world` (the default: the table's height, R's z) or `start` (the object's pose
+  // when the trial began).
+  static bool ReadRelativeTo(const YamlNode& c) {
+    if (!c.Has("relative_to")) return false;
+    const std::string r = c["relative_to"].AsString();
+    if (r != "world" && r != "start") {
+      c["relative_to"].Fail("expected world or start, got '" + r + "'");
+    }
+    return r == "start";
+  }
+
   SuccessCondition ReadCondition(const YamlNode& node) const {
     const std::vector<std::string> keys = node.IsMap() ? node.Keys() : std::vector<std::string>{};
     if (keys.size() != 1) {
@@ -178,19 +189,21 @@ struct Parser {
     const YamlNode c = node[kind];
     SuccessCondition s;
     if (kind == "above") {
-      c.CheckKeys({"object", "point", "height"});
+      c.CheckKeys({"object", "point", "height", "relative_to"});
       s.kind = ConditionKind::kAbove;
       RequireObject(c["object"]);
       s.a.object = c["object"].AsString();
       if (c.Has("point")) s.a.p_OQ = c["point"].AsVector<3>();
       s.height_m = c["height"].AsDouble();
+      s.from_start = ReadRelativeTo(c);
       s.label = "above(" + s.a.object + ")";
     } else if (kind == "upright") {
-      c.CheckKeys({"object", "max_tilt_deg"});
+      c.CheckKeys({"object", "max_tilt_deg", "relative_to"});
       s.kind = ConditionKind::kUpright;
       RequireObject(c["object"]);
       s.a.object = c["object"].AsString();
       s.max_tilt_rad = Positive(c, "max_tilt_deg", 0.0, 90.0) * kDegToRad;
+      s.from_start = ReadRelativeTo(c);
       s.label = "upright(" + s.a.object + ")";
     } else if (kind == "inside") {
       c.CheckKeys({"object", "point", "region"});

@@ -261,6 +261,8 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
   // Before anything moves: a camera that does not take the demo's images is a bad input.
   CheckCamerasMatchDemo(demo, *world);
   const Pose X_RO_test = world->ObjectPose(task.task_object);
+  // Where the objects lay before the trial (conditions with `relative_to: start`).
+  const tasks::StartPoses start_poses = tasks::RecordStartPoses(*world, task.success);
   const Pose X_RBt_true = tasks::TrueTestBottleneck(X_RO_demo, X_RO_test, demo.X_RB);
   const robot::Arm arm = task.servo_arm;
   if (options.method == Method::kDinoBot || options.method == Method::kRoboTap) {
@@ -394,7 +396,12 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
   }
 
   // --- Evaluation (ground truth) ------------------------------------------------------------
-  result.outcome = tasks::Evaluate(*world, task);
+  result.outcome = tasks::Evaluate(*world, task, &start_poses);
+  for (const sim::ObjectInstance& o : world->scene().objects) {
+    result.final_poses_true.emplace_back(o.name, world->ObjectPose(o.name));
+  }
+  result.final_poses_true.emplace_back("tcp_left", world->TcpPoseInRobot(robot::Arm::kLeft));
+  result.final_poses_true.emplace_back("tcp_right", world->TcpPoseInRobot(robot::Arm::kRight));
   result.success = result.outcome.success;
   if (!result.success) {
     result.failure_stage = "task";

@@ -3,6 +3,7 @@
 // The vocabulary (docs/tasks.md): above, upright, inside, near, apart; all must hold together,
 // continuously for hold_s while the robot keeps its last targets.
 
+#include <map>
 #include <string>
 #include <vector>
 
@@ -27,9 +28,19 @@ struct ConditionCheck {
   std::string reason;  ///< The first failed condition with its value; empty if ok.
 };
 
+/// Ground-truth poses of objects when a trial began, by name: what conditions with
+/// `relative_to: start` are measured against.
+using StartPoses = std::map<std::string, geometry::Pose>;
+
+/// The poses `success` needs (the objects of its from_start conditions), read from the world now;
+/// call it once the test scene has settled, before the robot moves.
+StartPoses RecordStartPoses(const sim::World& world, const SuccessSpec& success);
+
 /// Measures every condition once, now. Throws std::invalid_argument if a condition names an
-/// object the world does not have (a task/world mismatch).
-ConditionCheck CheckConditions(const sim::World& world, const SuccessSpec& success);
+/// object the world does not have (a task/world mismatch), or if a from_start condition's object
+/// is not in `start` (or `start` is null).
+ConditionCheck CheckConditions(const sim::World& world, const SuccessSpec& success,
+                               const StartPoses* start = nullptr);
 
 struct Outcome {
   bool success = false;
@@ -40,6 +51,7 @@ struct Outcome {
 
 /// Runs the world for the predicate's hold time, checking every control period (the arms keep
 /// their current targets). Success if every check passes.
-Outcome Evaluate(sim::World& world, const TaskSpec& task);
+/// `start`: as for CheckConditions.
+Outcome Evaluate(sim::World& world, const TaskSpec& task, const StartPoses* start = nullptr);
 
 }  // namespace odil::tasks

@@ -88,8 +88,9 @@ struct ObjectPoint {
 };
 
 enum class ConditionKind {
-  kAbove,    ///< point.z in R >= height_m.
-  kUpright,  ///< angle between the object's z axis and R's z <= max_tilt_rad.
+  kAbove,    ///< point.z in R >= height_m (from_start: its rise since the start >= height_m).
+  kUpright,  ///< angle between the object's z axis and R's z <= max_tilt_rad (from_start: its
+             ///< z axis now and at the start).
   kInside,   ///< point, expressed in region_object's frame, within [region_min, region_max].
   kNear,     ///< |a - b| <= distance_m.
   kApart,    ///< |a - b| >= distance_m.
@@ -107,6 +108,10 @@ struct SuccessCondition {
   Eigen::Vector3d region_min = Eigen::Vector3d::Zero();
   Eigen::Vector3d region_max = Eigen::Vector3d::Zero();
   double distance_m = 0.0;
+  /// kAbove, kUpright: measured against the object's pose at the trial's start (task file
+  /// `relative_to: start`), not against the table and R's z. On a tilted support (6-DoF+) the
+  /// object starts raised and tilted; "lifted by 8 cm, kept level" is then what the arms did.
+  bool from_start = false;
 };
 
 /// All conditions must hold together, continuously for hold_s (while the robot keeps still).

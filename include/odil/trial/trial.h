@@ -125,6 +125,9 @@ struct TrialResult {
   std::vector<coordination::Phase> phases;
   double execution_s = 0.0;  ///< Robot time of the replay.
   tasks::Outcome outcome;
+  /// Evaluator: ground-truth poses in R when the evaluation ended, of every scene object and of
+  /// both TCPs ("tcp_left", "tcp_right"): how an object sat in a grasp when a task failed.
+  std::vector<std::pair<std::string, geometry::Pose>> final_poses_true;
   double wall_s = 0.0;  ///< The whole trial, set-up included.
   std::vector<KeyFrame> key_frames;
   std::vector<VideoFrame> video;

@@ -46,8 +46,9 @@ Recorded Record(const std::string& task_name, const DemonstratorOptions& options
     ApplyTestPlacement(*r.world, SampleTestPlacement(r.task, Condition::k4Dof, *placement_seed));
   }
   r.X_RO_demo = r.world->ObjectPose(r.task.task_object);
+  const StartPoses start = RecordStartPoses(*r.world, r.task.success);
   r.result = RecordDemonstration(*r.world, r.task, options);
-  r.outcome = Evaluate(*r.world, r.task);
+  r.outcome = Evaluate(*r.world, r.task, &start);
   return r;
 }
 

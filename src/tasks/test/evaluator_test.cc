@@ -106,6 +106,70 @@ TEST_F(EvaluatorTest, AboveUprightNearApart) {
   EXPECT_NEAR(check.measurements[0].value, 0.07 + 0.05 * std::sin(tilt_rad), kMeasureTolerance);
 }
 
+// relative_to: start (lift_rack): the sharpener starts raised 5 cm and tilted 25 deg, as on a
+// 6-DoF+ support; "raised 8 cm and within 8 deg of how it lay" is measured from there.
+TEST_F(EvaluatorTest, FromStartMeasuresTheChangeSinceTheTrialBegan) {
+  const double tilt_rad = 25.0 * M_PI / 180.0;
+  const Pose X_RS_start(geometry::ExpSO3(Eigen::Vector3d(tilt_rad, 0.0, 0.0)),
+                        Eigen::Vector3d(0.42, 0.03, 0.05));
+  world_->SetObjectPose("sharpener", X_RS_start);
+  SuccessSpec spec;
+  SuccessCondition c;
+  c.kind = ConditionKind::kAbove;
+  c.a = {"sharpener", Eigen::Vector3d(0.0, 0.04, 0.0)};  // Off the origin: its rise, not z.
+  c.height_m = 0.08;
+  c.from_start = true;
+  c.label = "above(sharpener)";
+  spec.all.push_back(c);
+  c.kind = ConditionKind::kUpright;
+  c.a.p_OQ = Eigen::Vector3d::Zero();
+  c.max_tilt_rad = 8.0 * M_PI / 180.0;
+  c.label = "upright(sharpener)";
+  spec.all.push_back(c);
+  const StartPoses start = RecordStartPoses(*world_, spec);
+  ASSERT_EQ(start.count("sharpener"), 1u);
+  EXPECT_THROW(CheckConditions(*world_, spec), std::invalid_argument);  // Nothing recorded.
+
+  // Against the world, the start pose is 25 deg from upright; from the start, 0.
+  SuccessSpec absolute = spec;
+  for (SuccessCondition& a : absolute.all) a.from_start = false;
+  EXPECT_NEAR(CheckConditions(*world_, absolute).measurements[1].value, tilt_rad,
+              kMeasureTolerance);
+  ConditionCheck check = CheckConditions(*world_, spec, &start);
+  EXPECT_NEAR(check.measurements[0].value, 0.0, kMeasureTolerance);
+  EXPECT_NEAR(check.measurements[1].value, 0.0, kMeasureTolerance);
+  EXPECT_FALSE(check.ok);  // Not lifted.
+
+  // Lifted 10 cm straight up, as tilted as it lay: both hold.
+  const Eigen::Vector3d up(0.0, 0.0, 0.10);
+  world_->SetObjectPose("sharpener", Pose::FromTranslation(up) * X_RS_start);
+  check = CheckConditions(*world_, spec, &start);
+  EXPECT_NEAR(check.measurements[0].value, 0.10, kMeasureTolerance);
+  EXPECT_NEAR(check.measurements[1].value, 0.0, kMeasureTolerance);
+  EXPECT_TRUE(check.ok) << check.reason;
+  EXPECT_FALSE(CheckConditions(*world_, absolute).ok);  // Against R's z it is still 25 deg off.
+
+  // Lifted 10 cm but turned a further 10 deg about x, the tilt's axis, which is normal to its z
+  // axis (one end raised before the other).
+  const double turn_rad = 10.0 * M_PI / 180.0;
+  const Pose X_RS_turned(geometry::ExpSO3(Eigen::Vector3d(turn_rad, 0.0, 0.0)) *
+                             X_RS_start.rotation(),
+                         X_RS_start.translation() + up);
+  world_->SetObjectPose("sharpener", X_RS_turned);
+  check = CheckConditions(*world_, spec, &start);
+  EXPECT_NEAR(check.measurements[1].value, turn_rad, kMeasureTolerance);
+  EXPECT_FALSE(check.measurements[1].ok);
+  EXPECT_NE(check.reason.find("from the start"), std::string::npos) << check.reason;
+
+  // Raised only 5 cm: the rise is short of 8 cm although its z (0.10 + ...) is not.
+  world_->SetObjectPose("sharpener",
+                        Pose::FromTranslation(Eigen::Vector3d(0.0, 0.0, 0.05)) * X_RS_start);
+  check = CheckConditions(*world_, spec, &start);
+  EXPECT_NEAR(check.measurements[0].value, 0.05, kMeasureTolerance);
+  EXPECT_FALSE(check.measurements[0].ok);
+  EXPECT_TRUE(CheckConditions(*world_, absolute).measurements[0].value >= 0.08);
+}
+
 TEST_F(EvaluatorTest, HeldForATime) {
   // The sharpener placed 5 cm up without support passes "above 4 cm" now, but falls below it
   // within the first control period of the hold.

@@ -37,8 +37,9 @@ Recorded Record(const DemonstratorOptions& options = {}) {
   sim::WorldOptions world_options;
   world_options.seed = 5;
   r.world = MakeWorld(r.task, world_options);
+  const StartPoses start = RecordStartPoses(*r.world, r.task.success);
   r.result = RecordDemonstration(*r.world, r.task, options);
-  r.outcome = Evaluate(*r.world, r.task);
+  r.outcome = Evaluate(*r.world, r.task, &start);
   return r;
 }
 

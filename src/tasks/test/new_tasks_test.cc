@@ -53,8 +53,9 @@ Recorded Record(const std::string& task_name, const DemonstratorOptions& options
   if (placement_seed) {
     ApplyTestPlacement(*r.world, SampleTestPlacement(r.task, Condition::k4Dof, *placement_seed));
   }
+  const StartPoses start = RecordStartPoses(*r.world, r.task.success);
   r.result = RecordDemonstration(*r.world, r.task, options);
-  r.outcome = Evaluate(*r.world, r.task);
+  r.outcome = Evaluate(*r.world, r.task, &start);
   return r;
 }
 

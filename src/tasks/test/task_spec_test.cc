@@ -53,6 +53,9 @@ TEST(TaskSpec, LiftRackIsActActWithTheRackAsTaskObject) {
   ASSERT_EQ(t.success.all.size(), 2u);
   EXPECT_EQ(t.success.all[0].kind, ConditionKind::kAbove);
   EXPECT_EQ(t.success.all[1].kind, ConditionKind::kUpright);
+  // Lifted and kept level relative to how it lay (it starts tilted on a 6-DoF+ support).
+  EXPECT_TRUE(t.success.all[0].from_start);
+  EXPECT_TRUE(t.success.all[1].from_start);
   EXPECT_NEAR(t.success.hold_s, 1.0, 1e-12);
 }
 
@@ -115,13 +118,17 @@ TEST(TaskSpec, YamlErrorsNameTheField) {
        "opening: 0.09, force: 15}}\n    right",
        {"script[0].left.gripper.opening", "expected a number in [0, 0.05]"}},
       {"unknown condition",
-       "{upright: {object: rack, max_tilt_deg: 8}}",
-       "{level: {object: rack, max_tilt_deg: 8}}",
+       "{upright: {object: rack, max_tilt_deg: 8,",
+       "{level: {object: rack, max_tilt_deg: 8,",
        {"success.all[1].level", "unknown condition"}},
       {"missing height",
-       "{above: {object: rack, height: 0.08}}",
-       "{above: {object: rack}}",
+       "{above: {object: rack, height: 0.08,",
+       "{above: {object: rack,",
        {"success.all[0].above.height", "missing required field"}},
+      {"relative to what",
+       "height: 0.08, relative_to: start}}",
+       "height: 0.08, relative_to: table}}",
+       {"success.all[0].above.relative_to", "expected world or start, got 'table'"}},
       {"paradigm", "paradigm: act-act", "paradigm: act-and-act", {"paradigm", "act-and-act"}},
       {"object file",
        "file: objects/rack.yaml",
