@@ -7,6 +7,7 @@
 #include <ctime>
 #include <exception>
 #include <numeric>
+#include <optional>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
@@ -14,6 +15,7 @@
 
 #include "odil/camera/intrinsics.h"
 #include "odil/geometry/check.h"
+#include "odil/geometry/kabsch.h"
 #include "odil/geometry/so3.h"
 #include "odil/perception/wrist_pose_estimator.h"
 
@@ -60,6 +62,34 @@ WristPoseEstimatorOptions DepthRules(const HomographyEstimatorOptions& o) {
   w.max_depth_jump_m = o.max_depth_jump_m;
   w.max_depth_jump_fraction = o.max_depth_jump_fraction;
   return w;
+}
+
+// HomographyEstimate::theta_u_depth: Kabsch on the inlier pairs lifted with both depth images,
+// then once more without the pairs whose residual exceeds the bound (depth edges, keypoints
+// across a rim).
+void RotationFromDepth(const std::vector<Eigen::Vector3d>& p_CwB,
+                       const std::vector<Eigen::Vector3d>& p_Cw,
+                       const HomographyEstimatorOptions& o, HomographyEstimate* est) {
+  const int n = static_cast<int>(p_CwB.size());
+  if (n < o.depth_rotation_min_pairs) return;
+  std::vector<int> all(static_cast<std::size_t>(n));
+  std::iota(all.begin(), all.end(), 0);
+  const std::optional<geometry::Pose> first = geometry::WeightedKabschSubset(p_CwB, p_Cw, {}, all);
+  if (!first) return;
+  std::vector<int> kept;
+  for (const int i : all) {
+    const double r = (*first * p_CwB[i] - p_Cw[i]).norm();
+    if (r <= o.depth_rotation_max_residual_m) kept.push_back(i);
+  }
+  if (static_cast<int>(kept.size()) < o.depth_rotation_min_pairs) return;
+  const std::optional<geometry::Pose> X_CwCwB = geometry::WeightedKabschSubset(p_CwB, p_Cw, {}, kept);
+  if (!X_CwCwB) return;
+  double sum_sq = 0.0;
+  for (const int i : kept) sum_sq += (*X_CwCwB * p_CwB[i] - p_Cw[i]).squaredNorm();
+  est->depth_rotation_ok = true;
+  est->theta_u_depth = geometry::LogSO3(X_CwCwB->rotation_matrix());
+  est->num_depth_pairs = static_cast<int>(kept.size());
+  est->depth_rms_m = std::sqrt(sum_sq / static_cast<double>(kept.size()));
 }
 
 double AngleBetweenUnit(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
@@ -170,6 +200,12 @@ void HomographyEstimatorOptions::Validate() const {
   if (!(std::isfinite(min_translation_ratio_for_normal) &&
         min_translation_ratio_for_normal >= 0.0)) {
     Throw("min_translation_ratio_for_normal", "finite and >= 0", min_translation_ratio_for_normal);
+  }
+  if (depth_rotation_min_pairs < 3) {
+    Throw("depth_rotation_min_pairs", ">= 3 (Kabsch needs three points)", depth_rotation_min_pairs);
+  }
+  if (!(std::isfinite(depth_rotation_max_residual_m) && depth_rotation_max_residual_m > 0.0)) {
+    Throw("depth_rotation_max_residual_m", "finite and > 0 (m)", depth_rotation_max_residual_m);
   }
 }
 
@@ -529,6 +565,7 @@ HomographyEstimate HomographyEstimator::EstimateOnce(const camera::RgbdFrame& li
   double sum_sq = 0.0;
   std::vector<Eigen::Vector2d> in_b, in_l;
   std::vector<Eigen::Vector3d> p_CwB_inliers;
+  std::vector<Eigen::Vector3d> p_CwB_pairs, p_Cw_pairs;  // Both depths valid.
   for (std::size_t k = 0; k < inliers.size(); ++k) {
     const std::size_t i = static_cast<std::size_t>(inliers[k]);
     const Eigen::Vector3d hm = H * Eigen::Vector3d(n_b[i].x, n_b[i].y, 1.0);
@@ -543,10 +580,16 @@ HomographyEstimate HomographyEstimator::EstimateOnce(const camera::RgbdFrame& li
     Eigen::Vector3d p;
     if (LiftKeypoint(bottleneck_, px_b[i].x, px_b[i].y, depth_rules, &p)) {
       p_CwB_inliers.push_back(p);
+      Eigen::Vector3d p_live;
+      if (LiftKeypoint(live, px_l[i].x, px_l[i].y, depth_rules, &p_live)) {
+        p_CwB_pairs.push_back(p);
+        p_Cw_pairs.push_back(p_live);
+      }
     }
   }
   est.inlier_rms_px = std::sqrt(sum_sq / static_cast<double>(inliers.size()));
   est.n_CwB_depth = FitPlaneNormal(p_CwB_inliers);
+  RotationFromDepth(p_CwB_pairs, p_Cw_pairs, options_, &est);
 
   std::vector<std::size_t> order(inliers.size());
   std::iota(order.begin(), order.end(), 0);

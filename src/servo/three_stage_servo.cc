@@ -417,6 +417,19 @@ void ThreeStageServo::Stage3(const StepInputs& in, const Pose& X_RE, StepRecord*
     const Eigen::Vector3d z_R_in_Cw = X_RCw.rotation().inverse() * Eigen::Vector3d::UnitZ();
     const Eigen::Vector3d theta_u = e.tail<3>();
     e.tail<3>() = theta_u.dot(z_R_in_Cw) * z_R_in_Cw;
+  } else if (options_.stage3_tilt_from_depth) {
+    // 6-DoF: θu about the optical axis from H (well conditioned in the image), about the
+    // camera's x and y from the 3-D inliers (Kabsch with both depth images): on a narrow object
+    // H's tilt trades off against translation and the law drifted along that valley (the
+    // option's comment has the numbers). For small rotations the axis components add.
+    if (h.depth_rotation_ok) {
+      const Eigen::Vector3d z_Cw = Eigen::Vector3d::UnitZ();
+      const Eigen::Vector3d& tilt = h.theta_u_depth;
+      e.tail<3>() = e.tail<3>().dot(z_Cw) * z_Cw + (tilt - tilt.dot(z_Cw) * z_Cw);
+    } else if (record->event.empty()) {
+      record->event = "stage 3: too few depth pairs (" + std::to_string(h.num_depth_pairs) +
+                      "); tilt from the homography";
+    }
   }
   stage3_errors_.push_back(e);
   while (static_cast<int>(stage3_errors_.size()) > options_.converge_window) {

@@ -645,6 +645,8 @@ void Visit(Fields& f, perception::HomographyEstimatorOptions& o) {
            "normalized");
   f.Number("bidirectional_max_rotation_rad", o.bidirectional_max_rotation_rad, Ge(0.0), "rad");
   f.Flag("rho_from_depth", o.rho_from_depth);
+  f.Integer("depth_rotation_min_pairs", o.depth_rotation_min_pairs, Ge(3));
+  f.Number("depth_rotation_max_residual_m", o.depth_rotation_max_residual_m, Gt(0.0), "m");
   f.Number("min_translation_ratio_for_normal", o.min_translation_ratio_for_normal, Ge(0.0));
 }
 
@@ -677,6 +679,7 @@ void Visit(Fields& f, servo::ThreeStageServoOptions& o) {
   f.Integer("converge_window", o.converge_window, Ge(1), "frames");
   f.Number("stage3_min_inlier_ratio", o.stage3_min_inlier_ratio, Closed(0.0, 1.0));
   f.Number("stage3_max_rotation_jump_rad", o.stage3_max_rotation_jump_rad, Gt(0.0), "rad");
+  f.Flag("stage3_tilt_from_depth", o.stage3_tilt_from_depth);
   f.Integer("stage3_max_failures", o.stage3_max_failures, Ge(1), "steps");
   f.Integer("max_wrist_failures", o.max_wrist_failures, Ge(1), "steps");
   f.Number("global_recheck_period_s", o.global_recheck_period_s, Ge(0.0), "s, 0 = never");

@@ -140,6 +140,17 @@ struct HomographyEstimate {
   int num_inliers = 0;         // MAGSAC++ inliers.
   double inlier_rms_px = 0.0;  // RMS transfer error over the inliers (px, live image).
   std::vector<cv::Point2f> inlier_pixels_bottleneck, inlier_pixels_live;
+
+  // The rotation of the inliers lifted to 3-D with both depth images (bottleneck keypoint in
+  // CwB, its live match in Cw; Kabsch, refitted without pairs off by more than
+  // depth_rotation_max_residual_m): log(R_CwCwB) like theta_u, but from depth, so its components
+  // about the camera's x and y axes do not trade off against translation as H's do on a narrow
+  // object (docs/stage3.md, "Tilt from depth"). Zero with depth_rotation_ok false when fewer than
+  // depth_rotation_min_pairs pairs have valid depth on both sides or they are degenerate.
+  bool depth_rotation_ok = false;
+  Eigen::Vector3d theta_u_depth = Eigen::Vector3d::Zero();
+  int num_depth_pairs = 0;       // Pairs kept in the final fit.
+  double depth_rms_m = 0.0;      // Their RMS 3-D residual.
   HomographyTiming timing;
 
   bool ok() const { return status == HomographyStatus::kOk; }
@@ -207,6 +218,13 @@ struct HomographyEstimatorOptions {
   // decide, and the two solutions' rotations differ by only O(|t / d*|) there anyway.
   // 0.005 = 1.25 mm at d* = 0.25 m.
   double min_translation_ratio_for_normal = 0.005;
+
+  // HomographyEstimate::theta_u_depth: pairs needed, and the 3-D residual beyond which a pair
+  // (a depth edge, a keypoint on the far side of a rim) is dropped before the refit. 4 mm is
+  // several times the wrist camera's σ_Z at 0.2-0.3 m (0.4-0.9 mm, docs/camera.md) plus the
+  // lateral error of a keypoint (0.5 px ≈ 0.2 mm there).
+  int depth_rotation_min_pairs = 8;
+  double depth_rotation_max_residual_m = 0.004;
 
   /// Throws std::invalid_argument naming the bad field (nested structs' own Validate included).
   void Validate() const;

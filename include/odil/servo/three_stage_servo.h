@@ -131,6 +131,14 @@ struct ThreeStageServoOptions {
   /// inliers and θu off by 0.3-1 rad on a box showing two faces).
   double stage3_min_inlier_ratio = 0.5;
   double stage3_max_rotation_jump_rad = 0.06;
+  /// 6-DoF: stage 3's rotation about the camera's x and y axes (the tilt) is measured from the
+  /// homography inliers lifted with both depth images (HomographyEstimate::theta_u_depth), and
+  /// only the rotation about the optical axis from H. On a narrow object those two components
+  /// of H trade off against translation to second order (a 1° roll of the 26 mm sharpener at
+  /// 0.2 m changes its image by < 0.1 px), so with them the law random-walked along that valley:
+  /// insert_pencil 6dof+ converged 2-8 mm / 1.4-3.3° off (docs/stage3.md, "Tilt from depth").
+  /// A frame without enough depth pairs falls back to H's θu. 4-DoF is unaffected.
+  bool stage3_tilt_from_depth = true;
   /// Stage 3 falls back to stage 2 after this many consecutive failed homographies (occlusion:
   /// the arm holds still meanwhile).
   int stage3_max_failures = 15;

@@ -394,6 +394,9 @@ constexpr double kTaskFunctionTol = 0.012;
 constexpr double kThetaUTolRad = 0.7 * M_PI / 180.0;
 constexpr double kNormalTolRad = 7.0 * M_PI / 180.0;
 constexpr double kDeltaTranslationTolM = 3e-3;
+// theta_u_depth on exact depth: only the keypoints' lateral error (~0.2 mm at 0.25 m) remains.
+// Measured worst: 0.028° on the wide object, 0.086° on the narrow one (H: 0.31° and 1.24°).
+constexpr double kDepthThetaUTolRad = 0.2 * M_PI / 180.0;
 
 TEST(HomographyEstimator, RecoversTaskFunctionOnRenderedPlane) {
   const Render& b = BottleneckRender();
@@ -440,6 +443,46 @@ TEST(HomographyEstimator, RecoversTaskFunctionOnRenderedPlane) {
     const camera::Intrinsics& K = WristIntrinsics();
     EXPECT_NEAR(h.m_px.x, K.fx * h.m.x() + K.cx, 1e-9);
     EXPECT_NEAR(h.m_star_px.y, K.fy * h.m_star.y() + K.cy, 1e-9);
+  }
+}
+
+// theta_u_depth: the inliers lifted with both (exact) depth images give the rotation to the
+// keypoints' lateral noise. On a narrow strip (4 cm; insert_pencil's sharpener is 26 mm, too
+// few texture features on this plane) H's rotation about the strip's long axis trades off
+// against translation, and the depth rotation is still accurate.
+TEST(HomographyEstimator, RotationFromDepthOnAWideAndANarrowObject) {
+  PlaneScene narrow;
+  narrow.object_half_x_m = 0.08;
+  narrow.object_half_y_m = 0.02;
+  const Render b_narrow = RenderPlane(narrow, BottleneckCamera());
+  for (const bool is_narrow : {false, true}) {
+    const PlaneScene& scene = is_narrow ? narrow : Scene();
+    const Render& b = is_narrow ? b_narrow : BottleneckRender();
+    HomographyEstimator est(b.frame, b.mask);
+    double worst_depth_rad = 0.0, worst_h_rad = 0.0;
+    for (const View& view : Views()) {
+      SCOPED_TRACE(::testing::Message() << (is_narrow ? "narrow " : "wide ") << view.name);
+      est.Reset();
+      const HomographyEstimate h = est.Estimate(RenderPlane(scene, view.X_WCw).frame);
+      ASSERT_TRUE(h.ok()) << ToString(h.status) << ": " << h.message;
+      const Eigen::Vector3d theta_u_true =
+          geometry::LogSO3((view.X_WCw.inverse() * BottleneckCamera()).rotation());
+      const double depth_err_rad = (h.theta_u_depth - theta_u_true).norm();
+      const double h_err_rad = (h.theta_u - theta_u_true).norm();
+      std::printf("[ stage3   ] %s %-18s theta err: H %.3f deg, depth %.3f deg (%d pairs, rms %.2f mm)\n",
+                  is_narrow ? "narrow" : "wide  ", view.name, h_err_rad * 180 / M_PI,
+                  depth_err_rad * 180 / M_PI, h.num_depth_pairs, 1e3 * h.depth_rms_m);
+      ASSERT_TRUE(h.depth_rotation_ok);
+      EXPECT_GE(h.num_depth_pairs, est.options().depth_rotation_min_pairs);
+      EXPECT_LE(h.num_depth_pairs, h.num_inliers);
+      worst_depth_rad = std::max(worst_depth_rad, depth_err_rad);
+      worst_h_rad = std::max(worst_h_rad, h_err_rad);
+    }
+    EXPECT_LT(worst_depth_rad, kDepthThetaUTolRad);
+    // What the servo option is for: on the narrow strip H's rotation is the worse by far.
+    if (is_narrow) {
+      EXPECT_GT(worst_h_rad, 3.0 * worst_depth_rad);
+    }
   }
 }
 
