@@ -172,7 +172,7 @@ GeneratedModel GenerateWorldMjcf(const robot::RobotDescription& robot,
     offwidth = std::max(offwidth, c.width);
     offheight = std::max(offheight, c.height);
   }
-  std::ostringstream assets, world, actuators, contacts;
+  std::ostringstream assets, world, actuators, contacts, equalities;
   AddMaterial(scene.table_material, "table", 0, assets, out);
   AddMaterial(scene.background_material, "background", 0, assets, out);
 
@@ -231,6 +231,14 @@ GeneratedModel GenerateWorldMjcf(const robot::RobotDescription& robot,
     const std::string prefix = robot::ToString(arm.arm);
     contacts << "    <exclude body1=\"" << prefix << "/finger_a\" body2=\"" << prefix
              << "/finger_b\"/>\n";
+    // The fingers are coupled (one motor moves both, symmetrically: the YuMi description's
+    // second finger joint mimics the first, ../shared/robot/yumi.urdf). Coupled, the first pad
+    // to touch pushes the object until the other arrives, so a grasp centres the object
+    // between the pads; with independent force-limited fingers it stayed wherever the first
+    // pad met it (insert_pencil 6dof+: the sharpener 4-5 mm off centre in the left grasp, the
+    // hole as far off the pencil).
+    equalities << "    <joint name=\"" << prefix << "/finger_coupling\" joint1=\"" << prefix
+               << "/finger_a\" joint2=\"" << prefix << "/finger_b\" polycoef=\"0 1 0 0 0\"/>\n";
   }
   world << "    </body>\n";
 
@@ -267,6 +275,8 @@ GeneratedModel GenerateWorldMjcf(const robot::RobotDescription& robot,
       << world.str() << "  </worldbody>\n"
       << "  <contact>\n"
       << contacts.str() << "  </contact>\n"
+      << "  <equality>\n"
+      << equalities.str() << "  </equality>\n"
       << "  <actuator>\n"
       << actuators.str() << "  </actuator>\n"
       << "</mujoco>\n";

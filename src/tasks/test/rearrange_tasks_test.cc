@@ -132,9 +132,9 @@ TEST(SplitBlocks, FailsWhenTheLeftGripperNeverCloses) {
   EXPECT_TRUE(Find(r.outcome, "above(block_a)").ok);
 }
 
-// 5 mm across the left gripper's pads (R's x) is beyond the 3 mm of play per pad (measured:
-// 4 mm still succeeds; 5 mm lands a pad on block_b's top, which twists the pair in the right
-// gripper and drops block_b).
+// 5 mm across the left gripper's pads (R's x) is beyond the 3 mm of play per pad (measured with
+// the coupled fingers: ±4 mm still succeed; ±5 and ±6 mm land a pad on block_b's edge, and
+// block_b, pulled off, drops to the table at 3-3.7 cm; ±7 to 10 mm leave the pair joined).
 TEST(SplitBlocks, FailsWithTheLeftGraspFiveMillimetresOff) {
   DemonstratorOptions options;
   options.offset_arm = Arm::kLeft;
@@ -142,8 +142,9 @@ TEST(SplitBlocks, FailsWithTheLeftGraspFiveMillimetresOff) {
   const Recorded r = Record("split_blocks", options);
   ASSERT_TRUE(r.result.ok()) << r.result.message;
   EXPECT_FALSE(r.outcome.success);
-  EXPECT_FALSE(Find(r.outcome, "apart(block_a, block_b)").ok);
-  EXPECT_FALSE(Find(r.outcome, "above(block_b)").ok);
+  const Measurement& b_height = Find(r.outcome, "above(block_b)");
+  EXPECT_FALSE(b_height.ok) << b_height.detail;
+  EXPECT_LT(b_height.value, 0.05);  // On the table, not held.
 }
 
 // Without the right arm's grasp the pair is never lifted: both blocks stay on the table.
