@@ -69,6 +69,11 @@ randomization:
   objects: [sleeve, scissors, mat]
   yaw_deg: 60
   offset: [0.06, 0.06]
+  # 6dof+ tilts the mat by up to 10 deg, not 30: the scissors slide on it by design (friction
+  # 0.2, so that the left arm must hold them), which holds them only up to atan 0.2 = 11.3 deg.
+  # Measured over seeds 1-10 (5 s at rest after the set-up): <= 0.4 mm at 10 deg; at 15 deg the
+  # scissors and the cover slid 108 mm, at 30 deg off the mat.
+  max_tilt_deg: 10
 success:
   hold_s: 0.5
   all:

@@ -374,7 +374,7 @@ TaskSpec ParseTask(const std::string& yaml_text, const std::string& source) {
   }
 
   const YamlNode rnd = root["randomization"];
-  rnd.CheckKeys({"objects", "yaw_deg", "offset"});
+  rnd.CheckKeys({"objects", "yaw_deg", "offset", "max_tilt_deg"});
   if (rnd.Has("objects")) {
     const YamlNode list = rnd["objects"];
     for (std::size_t i = 0; i < list.size(); ++i) {
@@ -389,6 +389,7 @@ TaskSpec ParseTask(const std::string& yaml_text, const std::string& source) {
                         "'");
   }
   t.randomization.yaw_range_rad = NonNegative(rnd, "yaw_deg", 60.0, 180.0) * kDegToRad;
+  t.randomization.max_tilt_rad = NonNegative(rnd, "max_tilt_deg", 30.0, 30.0) * kDegToRad;
   if (rnd.Has("offset")) {
     t.randomization.offset_range_m = rnd["offset"].AsVector<2>();
     if ((t.randomization.offset_range_m.array() < 0.0).any() ||

@@ -463,10 +463,12 @@ TestPlacement SampleTestPlacement(const TaskSpec& task, Condition condition, std
   SplitMix64 extra{seed ^ 0x6A09E667F3BCC909ull};  // The + conditions' own stream.
   if (condition == Condition::k6DofPlus) {
     // Uniform in the square of tilts about x and y, rejected outside the 30° disc, so that "up
-    // to 30°" bounds the tilt itself (the angle between the object's z and the vertical).
+    // to 30°" bounds the tilt itself (the angle between the object's z and the vertical). A
+    // task may allow less (RandomizationSpec::max_tilt_rad).
+    const double max_tilt_rad = std::min(clutter.max_tilt_rad, task.randomization.max_tilt_rad);
     do {
-      p.tilt_rad = {extra.Symmetric(clutter.max_tilt_rad), extra.Symmetric(clutter.max_tilt_rad)};
-    } while (p.tilt_rad.norm() > clutter.max_tilt_rad);
+      p.tilt_rad = {extra.Symmetric(max_tilt_rad), extra.Symmetric(max_tilt_rad)};
+    } while (p.tilt_rad.norm() > max_tilt_rad);
   }
   const auto pivot_index = task.scene.FindObject(task.task_object);
   if (!pivot_index) throw std::invalid_argument("task object not in the task's scene");

@@ -126,6 +126,10 @@ struct RandomizationSpec {
   std::vector<std::string> objects;  ///< Moved together; the first is the task object.
   double yaw_range_rad = 0.0;        ///< Yaw uniform in [-range, range].
   Eigen::Vector2d offset_range_m = Eigen::Vector2d::Zero();  ///< x, y uniform in [-r, r].
+  /// 6dof+: the largest tilt on the support (task file `max_tilt_deg`, default the condition's
+  /// 30°). Lower where the objects would not stay on a steeper support (uncover_scissor: the
+  /// scissors' friction 0.2 holds up to atan 0.2 = 11.3°).
+  double max_tilt_rad = 30.0 * M_PI / 180.0;
 };
 
 struct TaskSpec {

@@ -11,6 +11,8 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <string>
+#include <vector>
 
 namespace odil::tasks {
 namespace {
@@ -220,6 +222,40 @@ TEST(TestPlacement, OccluderOverlapsTheRenderedMaskAndObjectsRest) {
   }
 }
 
+// 6dof+ as the experimenter checks it: an object put on the tilted support stays there, 3 s at
+// rest after the set-up. Measured before the fixes: the pan crept
+// 13-42 mm in 5 s (one contact point between its disc and the box support; now it has feet),
+// and uncover_scissor's scissors (friction 0.2) slid up to 152 mm at 30° (now its task file
+// allows 10°); the other tasks moved <= 0.1 mm.
+TEST(TestPlacement, TiltedObjectsRestOnTheirSupport) {
+  for (const std::string& name : BuiltinTaskNames()) {
+    const TaskSpec task = LoadTask(name);
+    // Two seeds for the two that moved, one for the others (~2.5 s of wall time per world).
+    const bool moved_before = name == "hang_pan" || name == "uncover_scissor";
+    for (std::uint64_t seed : moved_before ? std::vector<std::uint64_t>{1, 2}
+                                           : std::vector<std::uint64_t>{1}) {
+      SCOPED_TRACE(name + " seed " + std::to_string(seed));
+      TestPlacement p = SampleTestPlacement(task, Condition::k6DofPlus, seed);
+      EXPECT_LE(p.tilt_rad.norm(), task.randomization.max_tilt_rad + 1e-12);
+      sim::WorldOptions options;
+      options.seed = seed;
+      options.sensor_noise = false;
+      Pose X_RO_demo;
+      std::unique_ptr<sim::World> world = MakeTestWorld(task, &p, options, &X_RO_demo);
+      const Pose X0 = world->ObjectPose(task.task_object);
+      world->Advance(3.0);
+      const Pose X1 = world->ObjectPose(task.task_object);
+      const double moved_m = (X1.translation() - X0.translation()).norm();
+      const double turned_rad = geometry::RotationDistance(X0, X1);
+      std::printf("  %s seed %llu: tilt %.1f deg, moved %.2f mm, %.3f deg in 3 s\n", name.c_str(),
+                  static_cast<unsigned long long>(seed), p.tilt_rad.norm() * 180.0 / M_PI,
+                  1e3 * moved_m, turned_rad * 180.0 / M_PI);
+      EXPECT_LT(moved_m, 0.001);
+      EXPECT_LT(turned_rad, 0.5 * M_PI / 180.0);
+    }
+  }
+}
+
 TEST(TestPlacement, TrueTestBottleneckMovesWithTheObject) {
   const Pose X_RO_demo(geometry::ExpSO3(Eigen::Vector3d(0.0, 0.0, 0.3)),
                        Eigen::Vector3d(0.4, 0.05, 0.0));
@@ -238,3 +274,4 @@ TEST(TestPlacement, TrueTestBottleneckMovesWithTheObject) {
 
 }  // namespace
 }  // namespace odil::tasks
+
