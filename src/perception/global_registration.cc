@@ -143,7 +143,15 @@ Eigen::Vector3d Centroid(const O3dCloud& cloud) {
 // box seen from above this is the box's own vertical axis (the top face spans the footprint),
 // about which its half-turn is a symmetry; the centroid of a partial view is not (it leans
 // towards the visible side faces by ~1-2 cm, too far for ICP to recover after a turn).
-Eigen::Vector3d FootprintCentre(const O3dCloud& cloud, const Eigen::Vector3d& up) {
+// The footprint of a cloud seen along `up`: the centre of its 2-98 % box in the principal axes
+// of the points projected on the plane normal to up, the major axis and its extent.
+struct Footprint {
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  Eigen::Vector3d major_axis = Eigen::Vector3d::UnitX();
+  double major_extent_m = 0.0;
+};
+
+Footprint MeasureFootprint(const O3dCloud& cloud, const Eigen::Vector3d& up) {
   const Eigen::Vector3d helper =
       std::abs(up.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
   const Eigen::Vector3d e1 = up.cross(helper).normalized();
@@ -159,6 +167,7 @@ Eigen::Vector3d FootprintCentre(const O3dCloud& cloud, const Eigen::Vector3d& up
     cov += q.back() * q.back().transpose();
   }
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(cov);
+  Footprint f;
   Eigen::Vector2d centre2 = Eigen::Vector2d::Zero();
   for (int axis = 0; axis < 2; ++axis) {
     const Eigen::Vector2d a = eig.eigenvectors().col(axis);
@@ -172,8 +181,29 @@ Eigen::Vector3d FootprintCentre(const O3dCloud& cloud, const Eigen::Vector3d& up
     std::nth_element(proj.begin(), proj.begin() + static_cast<std::ptrdiff_t>(hi), proj.end());
     const double p_hi = proj[hi];
     centre2 += a * 0.5 * (p_lo + p_hi);
+    if (axis == 1) {  // Eigenvalues ascend: column 1 is the major axis.
+      f.major_axis = (a.x() * e1 + a.y() * e2).normalized();
+      f.major_extent_m = p_hi - p_lo;
+    }
   }
-  return centroid + centre2.x() * e1 + centre2.y() * e2;
+  f.centre = centroid + centre2.x() * e1 + centre2.y() * e2;
+  return f;
+}
+
+// Where the sweeps put the demo footprint's centre in the live one: its centre and, when the
+// live footprint is longer than the demo's by more than 2 slide_min_m (the mask holds the
+// object and something touching it, e.g. split_blocks' joined pair seen as one cluster), also
+// the two ends of the range the object's centre can have along the major axis. From the centre
+// alone ICP slid onto whichever part was nearer.
+std::vector<Eigen::Vector3d> SweepPivots(const Footprint& live, double demo_major_extent_m,
+                                         const GlobalRegistrationOptions& o) {
+  std::vector<Eigen::Vector3d> pivots{live.centre};
+  const double excess_m = live.major_extent_m - demo_major_extent_m;
+  if (o.slide_hypotheses && excess_m > 2.0 * o.slide_min_m) {
+    pivots.push_back(live.centre + 0.5 * excess_m * live.major_axis);
+    pivots.push_back(live.centre - 0.5 * excess_m * live.major_axis);
+  }
+  return pivots;
 }
 
 // Normals (Cg, towards the camera) of the planes the live object may rest on other than the
@@ -226,6 +256,7 @@ struct GlobalRegistration::Impl {
   std::shared_ptr<reg::Feature> demo_fpfh;
   Eigen::Vector3d up_Cg = Eigen::Vector3d::UnitZ();
   Eigen::Vector3d demo_pivot = Eigen::Vector3d::Zero();  // Demo footprint centre (Cg).
+  double demo_major_extent_m = 0.0;                      // Along its footprint's major axis.
   bool demo_textured = false;
   int width = 0;
   int height = 0;
@@ -262,6 +293,8 @@ void GlobalRegistrationOptions::Validate() const {
           "must be >= 0, got " + Num(table_yaw_hypotheses));
   Require(support_yaw_hypotheses >= 0, "support_yaw_hypotheses",
           "must be >= 0, got " + Num(support_yaw_hypotheses));
+  Require(std::isfinite(slide_min_m) && slide_min_m >= 0.0, "slide_min_m",
+          "must be finite and >= 0 (m), got " + Num(slide_min_m));
   Require(support_ring_px >= 1, "support_ring_px", "must be >= 1, got " + Num(support_ring_px));
   Require(support_planes >= 0, "support_planes", "must be >= 0, got " + Num(support_planes));
   Require(support_min_points >= 3, "support_min_points",
@@ -391,7 +424,9 @@ GlobalRegistration::GlobalRegistration(const camera::RgbdFrame& demo, const cv::
     if (n.dot(-c) < 0.0) n = -n;
     impl_->up_Cg = n.normalized();
   }
-  impl_->demo_pivot = FootprintCentre(*impl_->demo, impl_->up_Cg);
+  const Footprint demo_footprint = MeasureFootprint(*impl_->demo, impl_->up_Cg);
+  impl_->demo_pivot = demo_footprint.centre;
+  impl_->demo_major_extent_m = demo_footprint.major_extent_m;
 
   // Textured: some colour channel varies by more than 2 % of full scale (5/255) over the object;
   // below that the colour NCC is noise.
@@ -514,7 +549,8 @@ RegistrationResult GlobalRegistration::Register(const camera::RgbdFrame& live,
   // through the live footprint's centre, and the table sweep: the demo footprint's centre moved
   // onto the live one, turned by k·360°/table_yaw_hypotheses.
   Stopwatch icp;
-  const Eigen::Vector3d pivot = FootprintCentre(*target, impl_->up_Cg);
+  const Footprint live_footprint = MeasureFootprint(*target, impl_->up_Cg);
+  const Eigen::Vector3d pivot = live_footprint.centre;
   // The turn by `angle` about `axis` after the rigid motion that takes `from` onto `to` with
   // `align` (a rotation).
   auto turn = [](double angle, const Eigen::Vector3d& axis, const Eigen::Matrix3d& align,
@@ -538,10 +574,16 @@ RegistrationResult GlobalRegistration::Register(const camera::RgbdFrame& live,
            turn(2.0 * M_PI * k / o.yaw_hypotheses, impl_->up_Cg, I3, pivot, pivot) * T_global});
     }
   }
-  for (int k = 0; k < o.table_yaw_hypotheses; ++k) {
-    inits.push_back({HypothesisSource::kTableSweep, k,
-                     turn(2.0 * M_PI * k / o.table_yaw_hypotheses, impl_->up_Cg, I3,
-                          impl_->demo_pivot, pivot)});
+  // Steps >= the sweep's count are the slid pivots (SweepPivots), k + count · pivot index.
+  const std::vector<Eigen::Vector3d> table_pivots =
+      SweepPivots(live_footprint, impl_->demo_major_extent_m, o);
+  for (std::size_t p = 0; p < table_pivots.size(); ++p) {
+    for (int k = 0; k < o.table_yaw_hypotheses; ++k) {
+      inits.push_back({HypothesisSource::kTableSweep,
+                       k + o.table_yaw_hypotheses * static_cast<int>(p),
+                       turn(2.0 * M_PI * k / o.table_yaw_hypotheses, impl_->up_Cg, I3,
+                            impl_->demo_pivot, table_pivots[p])});
+    }
   }
   // The support sweep (6-DoF): the demo's table normal turned onto each support normal, the
   // footprints' centres aligned, turned about the support normal. The global hypotheses'
@@ -550,11 +592,17 @@ RegistrationResult GlobalRegistration::Register(const camera::RgbdFrame& live,
   for (const Eigen::Vector3d& n : r.support_normals_Cg) {
     const Eigen::Matrix3d align =
         Eigen::Quaterniond::FromTwoVectors(impl_->up_Cg, n).toRotationMatrix();
-    const Eigen::Vector3d support_pivot = FootprintCentre(*target, n);
-    for (int k = 0; k < o.support_yaw_hypotheses; ++k) {
-      inits.push_back({HypothesisSource::kSupportSweep, k,
-                       turn(2.0 * M_PI * k / o.support_yaw_hypotheses, n, align, impl_->demo_pivot,
-                            support_pivot)});
+    const Footprint support_footprint = MeasureFootprint(*target, n);
+    const Eigen::Vector3d support_pivot = support_footprint.centre;
+    const std::vector<Eigen::Vector3d> support_pivots =
+        SweepPivots(support_footprint, impl_->demo_major_extent_m, o);
+    for (std::size_t p = 0; p < support_pivots.size(); ++p) {
+      for (int k = 0; k < o.support_yaw_hypotheses; ++k) {
+        inits.push_back({HypothesisSource::kSupportSweep,
+                         k + o.support_yaw_hypotheses * static_cast<int>(p),
+                         turn(2.0 * M_PI * k / o.support_yaw_hypotheses, n, align,
+                              impl_->demo_pivot, support_pivots[p])});
+      }
     }
     for (const auto& [src, T_global] : global) {
       for (int k = 1; k < o.yaw_hypotheses; ++k) {

@@ -535,6 +535,8 @@ void Visit(Fields& f, perception::GlobalRegistrationOptions& o) {
   f.Number("min_color_ncc", o.min_color_ncc, Closed(-1.0, 1.0));
   f.Number("distinct_rotation_rad", o.distinct_rotation_rad, OpenClosed(0.0, M_PI), "rad");
   f.Integer("support_yaw_hypotheses", o.support_yaw_hypotheses, Ge(0));
+  f.Flag("slide_hypotheses", o.slide_hypotheses);
+  f.Number("slide_min_m", o.slide_min_m, Ge(0.0), "m");
   f.Integer("support_ring_px", o.support_ring_px, Ge(1), "px");
   f.Integer("support_planes", o.support_planes, Ge(0));
   f.Integer("support_min_points", o.support_min_points, Ge(3));

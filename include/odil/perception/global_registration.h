@@ -93,6 +93,13 @@ struct GlobalRegistrationOptions {
   /// covers the yaw. 0 disables. A plane within support_min_tilt_rad of the table is the table
   /// (or parallel to it): the table sweep already covers it. Measured in docs/stage1.md.
   int support_yaw_hypotheses = 8;
+  /// The table and support sweeps also start from the two ends of the live footprint's major
+  /// axis (the demo footprint's centre put half the excess length from the live centre) when the
+  /// live footprint is longer than the demo's by more than 2 slide_min_m: the mask then holds
+  /// the object and something touching it (split_blocks' joined pair registered against block_a
+  /// alone: from the centre, ICP slid onto block_b, 50-60 mm off, in 7 of 10 6dof+ scenes).
+  bool slide_hypotheses = true;
+  double slide_min_m = 0.01;
   int support_ring_px = 20;
   int support_planes = 2;
   int support_min_points = 40;

@@ -238,6 +238,42 @@ TEST_F(GlobalRegistrationTest, CandidatesAreRankedByThePrintMoreThanByTheOverlap
   EXPECT_EQ(chosen, -1);
 }
 
+TEST_F(GlobalRegistrationTest, SweepsSlideAlongAMaskHoldingATouchingObject) {
+  // The task box and a box of the same shape with other colours and print, touching it end to
+  // end, segmented as one cluster (split_blocks' joined pair). The sweeps (FGR off; at
+  // least one feature method must stay on) from the mask's centre put the demo box between the
+  // two and ICP slides onto either; from the slid pivots one start sits on the task box.
+  const SynthBox task = TaskBox(0.02, -0.03, 0.3 + 0.4);
+  SynthBox neighbour = task;
+  neighbour.X_WB = task.X_WB * Pose::FromTranslation(Eigen::Vector3d(2.0 * task.half.x() + 0.001, 0, 0));
+  neighbour.texture = 5;
+  for (cv::Vec3b& face : neighbour.faces) face = cv::Vec3b(face[2], face[0], face[1]);
+  const std::vector<SynthBox> boxes = {task, neighbour};
+  const View live = RenderView(boxes, 0, 43);
+  const cv::Mat both = live.mask | RenderView(boxes, 1, 43).mask;
+  GlobalRegistrationOptions sweeps_only;
+  sweeps_only.use_fgr = false;
+  const GlobalRegistration reg(demo_.frame, demo_.mask, sweeps_only);
+  const RegistrationResult r = reg.Register(live.frame, both);
+  const ObjectError e = ErrorAtObject(r.dX_CgO, demo_, live);
+  std::printf("slid sweeps: %s fitness %.3f NCC %.3f, error %.2f mm %.2f deg\n", ToString(r.status),
+              r.fitness, r.color_ncc, 1e3 * e.translation_m, e.rotation_rad * 180 / M_PI);
+  ASSERT_TRUE(r.ok()) << r.message;
+  EXPECT_LT(e.translation_m, kTranslationTolerance) << Dump(r, live.X_CO * demo_.X_CO.inverse());
+  EXPECT_LT(e.rotation_rad, kRotationTolerance);
+
+  // Control: from the centre only, no start lands on the task box.
+  GlobalRegistrationOptions centre_only = sweeps_only;
+  centre_only.slide_hypotheses = false;
+  const RegistrationResult c = GlobalRegistration(demo_.frame, demo_.mask, centre_only)
+                                   .Register(live.frame, both);
+  const ObjectError ec = ErrorAtObject(c.dX_CgO, demo_, live);
+  std::printf("centre-only sweeps: %s fitness %.3f NCC %.3f, error %.2f mm %.2f deg\n",
+              ToString(c.status), c.fitness, c.color_ncc, 1e3 * ec.translation_m,
+              ec.rotation_rad * 180 / M_PI);
+  EXPECT_TRUE(!c.ok() || ec.translation_m > kTranslationTolerance);
+}
+
 TEST(GlobalRegistration, PlainObjectSkipsTheColourGate) {
   SynthBox plain = TaskBox(0.0, 0.0, 0.3);
   plain.texture = 0;
