@@ -818,7 +818,10 @@ void WriteIndex(const fs::path& out, const Manifest& m, const Aggregate& a, cons
         s.name = MethodLabel(method);
         for (const json& t : a.trials) {
           if (t["task"] != task || t["condition"] != c || t["method"] != method) continue;
-          const double mm = t.value("servo_error_mm", json(NAN)).is_number() ? t["servo_error_mm"].get<double>() : NAN;
+          // A crashed trial has no servo error: value(), since operator[] on a const json with a
+          // missing key is undefined (it threw a type error and lost the whole report).
+          const json error_mm = t.value("servo_error_mm", json());
+          const double mm = error_mm.is_number() ? error_mm.get<double>() : NAN;
           s.x.push_back(t["seed"].get<double>());
           s.y.push_back(mm);
           const std::string folder = t["folder"].get<std::string>();

@@ -44,6 +44,24 @@ PY
 "$ODIL" bench tasks --quick --trials 1 --tasks lift_rack --out "$OUT" > /dev/null 2> "$WORK/resume.err"
 grep -q "4 already done, 0 to run" "$WORK/resume.err" || fail "resume: $(cat "$WORK/resume.err")"
 
+# A trial whose process crashed (the form RecordCrash writes: no servo section) is counted, and
+# the report is still written (it once threw on the missing servo error and lost the tables).
+CRASHED="$OUT/trials/lift_rack/4dof/robotap/seed_1"
+cp -r "$CRASHED" "$WORK/crashed.bak"
+printf '%s\n' '{"format": "odil.run", "version": 1, "complete": true, "interrupted": false,
+  "task": "lift_rack", "method": "robotap", "condition": "4dof", "seed": 1, "success": false,
+  "failure_stage": "crash", "failure_reason": "trial process killed by signal 11"}' > "$CRASHED/result.json"
+"$ODIL" bench tasks --quick --trials 1 --tasks lift_rack --out "$OUT" > "$WORK/crash.log" 2> "$WORK/crash.err" \
+  || fail "the report of a benchmark with a crashed trial: $(tail -3 "$WORK/crash.err")"
+grep -q "Task success (paper Table II, simulated)" "$WORK/crash.log" || fail "no table with a crashed trial"
+python3 - "$OUT/results.json" <<'PY'
+import json, sys
+trials = json.load(open(sys.argv[1]))['trials']
+crashed = [t for t in trials if t['failure_stage'] == 'crash']
+assert len(crashed) == 1 and crashed[0]['method'] == 'robotap' and 'signal 11' in crashed[0]['failure_reason'], crashed
+PY
+rm -r "$CRASHED" && cp -r "$WORK/crashed.bak" "$CRASHED"
+
 # A resume with another config is a different benchmark, and the message names the key.
 printf 'servo:\n  timeout_s: 30\n' > "$WORK/other.yaml"
 expect_fail "config servo.timeout_s was 60, now 30" \
