@@ -321,7 +321,7 @@ void RegisterTaskCommands(CLI::App& app) {
     CLI::Option* method = cmd->add_option("--method", args->method,
                                           "odil | fgr_icp | dinobot | robotap (default odil)");
     cmd->add_option("--task-file", args->task_file, "Task file (default: the demo's task)");
-    cmd->add_flag("--video", args->video, "Also write run.mp4 (both cameras, every step)");
+    cmd->add_flag("--video", args->video, "Also write run.mp4 (both cameras: every servo step, then the replay every 0.5 s)");
     cmd->add_flag("--record", args->record,
                   "Also record the servo's frames, joint states and commands into OUT/recording "
                   "for `odil playback` (docs/playback.md; ~2 MB per step)");

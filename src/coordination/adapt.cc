@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <random>
 #include <sstream>
 #include <stdexcept>
 #include <utility>
@@ -106,6 +107,21 @@ struct Event {
   std::string note;
 };
 
+// "; joints at their limits: 2 (lower), 6 (upper)" for a failure message, or "" (1-based
+// joint numbers, as the robot's documentation counts them).
+std::string JointsAtLimits(const kinematics::ArmModel& arm_model, const ArmJoints& q) {
+  constexpr double kAtLimitRad = 1e-3;
+  std::ostringstream os;
+  for (int j = 0; j < robot::kArmDof; ++j) {
+    const bool lower = q[j] <= arm_model.lower_limits()[j] + kAtLimitRad;
+    const bool upper = q[j] >= arm_model.upper_limits()[j] - kAtLimitRad;
+    if (!lower && !upper) continue;
+    os << (os.tellp() == 0 ? "; joints at their limits: " : ", ") << j + 1
+       << (lower ? " (lower)" : " (upper)");
+  }
+  return os.str();
+}
+
 class Adapter {
  public:
   Adapter(const TaskPlan& plan, const JointTrajectory& demo, const Pose& dX_RO,
@@ -134,8 +150,16 @@ class Adapter {
     double step_rad = 0.0;   // Max over joints from the previous waypoint (if solved).
     double bound_rad = 0.0;  // The branch-jump bound of this step.
   };
+  bool TrackSpan(Arm arm, const std::vector<double>& times, std::vector<TimedJoints>* waypoints);
+  bool RetryOnOtherBranches(Arm arm, const std::vector<double>& times, const Pose& X_RE_first,
+                            std::vector<TimedJoints>* waypoints);
   TrackedStep TrackStep(Arm arm, const ArmJoints& q_previous, double t_previous_s,
                         double t_s) const;
+  TrackedStep SolveStep(Arm arm, const ArmJoints& q_seed, const ArmJoints& q_previous,
+                        const Pose& X_RE, double bound_rad) const;
+  bool LineSegment(Arm arm, const ArmJoints& q_previous, const Pose& X_RE_from,
+                   const Pose& X_RE_to, std::vector<Eigen::VectorXd>* waypoints,
+                   TrackedStep* failed) const;
   kinematics::IkResult ContinueOnBranch(Arm arm, const ArmJoints& q_start,
                                         const Pose& X_RE_target) const;
   bool AdaptReplay(const ActSpan& span, const std::vector<double>& times,
@@ -446,25 +470,23 @@ bool Adapter::MoveLinear(Arm arm, const Pose& X_RE_goal, double demo_t_s, const 
   const int steps =
       std::max(1, static_cast<int>(std::ceil(std::max(steps_for_translation, steps_for_rotation))));
   std::vector<Eigen::VectorXd> waypoints = {q_start};
-  ArmJoints q_previous = q_start;
   for (int i = 1; i <= steps; ++i) {
+    const Pose X_RE_from =
+        geometry::Interpolate(X_RE_start, X_RE_goal, static_cast<double>(i - 1) / steps);
     const Pose X_RE = geometry::Interpolate(X_RE_start, X_RE_goal, static_cast<double>(i) / steps);
-    const kinematics::IkResult ik = context_.ik(arm).Solve(X_RE, q_previous, options_.ik);
-    if (!ik.ok()) {
-      return Fail(AdaptStatus::kIkFailed, arm, demo_t_s, X_RE,
-                  ArmName(arm) + " arm " + what + ": straight line, step " + std::to_string(i) +
-                      "/" + std::to_string(steps) + " at " + Describe(X_RE) + ": IK " +
-                      kinematics::ToString(ik.status) + ": " + ik.message);
+    TrackedStep failed;
+    if (LineSegment(arm, waypoints.back(), X_RE_from, X_RE, &waypoints, &failed)) continue;
+    std::ostringstream os;
+    os << ArmName(arm) << " arm " << what << ": straight line, step " << i << "/" << steps;
+    if (!failed.solution.ok()) {
+      os << " at " << Describe(X_RE) << ": IK " << kinematics::ToString(failed.solution.status)
+         << ": " << failed.solution.message;
+      return Fail(AdaptStatus::kIkFailed, arm, demo_t_s, X_RE, os.str());
     }
-    if (MaxAbs(ik.q - q_previous) > options_.max_joint_step_rad) {
-      std::ostringstream os;
-      os << ArmName(arm) << " arm " << what << ": straight line, step " << i << "/" << steps
-         << " needs a joint step of " << MaxAbs(ik.q - q_previous) << " rad (bound "
-         << options_.max_joint_step_rad << " rad): the line leaves the IK branch";
-      return Fail(AdaptStatus::kBranchJump, arm, demo_t_s, X_RE, os.str());
-    }
-    waypoints.push_back(ik.q);
-    q_previous = ik.q;
+    os << " needs a joint step of " << failed.step_rad << " rad (bound " << failed.bound_rad
+       << " rad, also divided in up to " << options_.max_step_subdivision
+       << " parts): the line leaves the IK branch";
+    return Fail(AdaptStatus::kBranchJump, arm, demo_t_s, X_RE, os.str());
   }
   const planning::TotgResult timed = planning::ComputeTimeOptimalTrajectory(
       waypoints, options_.planner.velocity_scale * arm_model.max_velocity(),
@@ -523,8 +545,75 @@ bool Adapter::AdaptCartesian(const ActSpan& span, const std::vector<double>& tim
       return Fail(AdaptStatus::kIkFailed, arm, times.front(), X_RE_first, os.str());
     }
     waypoints->push_back({0.0, times.front(), solution.q});
+    if (TrackSpan(arm, times, waypoints)) return true;
+    if (at_start) return false;  // The servo arm keeps its branch at the bottleneck.
   }
-  // --- Then every demo sample, tracked from the previous solution. ---
+  return RetryOnOtherBranches(arm, times, X_RE_first, waypoints);
+}
+
+// A span that failed from its first waypoint's branch is tried again from other IK solutions
+// of the first pose (random starts within the limits, deterministic): the demo's branch can
+// run into a joint limit once the object has turned (lift_rack's left arm under a 56 deg yaw
+// stalls with joint 2 at its limit, while the same path is reachable with the shoulder turned
+// the other way). The planned approach to the act then takes the arm to that branch. The
+// first attempt's failure is the one reported if no branch carries the whole span.
+bool Adapter::RetryOnOtherBranches(Arm arm, const std::vector<double>& times,
+                                   const Pose& X_RE_first, std::vector<TimedJoints>* waypoints) {
+  if (options_.first_waypoint_branches <= 0) return false;
+  // Fail()'s fields of the first attempt (before it they had their defaults: a failure ends
+  // the adaptation).
+  const AdaptStatus first_status = result_.status;
+  const Arm first_arm = result_.failed_arm;
+  const double first_demo_t_s = result_.failed_demo_time_s;
+  const Pose first_X_RE = result_.failed_X_RE;
+  const std::string first_message = result_.message;
+  const AdaptResult defaults;
+  const kinematics::ArmModel& arm_model = model(arm);
+  std::vector<ArmJoints> tried = {waypoints->front().q_rad};
+  std::mt19937_64 rng(options_.ik.seed + 0x9e3779b97f4a7c15ULL * (robot::Index(arm) + 1));
+  kinematics::IkOptions local = options_.ik;
+  local.max_restarts = 0;
+  constexpr double kDistinctRad = 0.2;  // Max over joints: another solution, not the same one.
+  for (int k = 0; k < options_.first_waypoint_branches; ++k) {
+    ArmJoints q_seed;
+    for (int j = 0; j < robot::kArmDof; ++j) {
+      q_seed[j] = std::uniform_real_distribution<double>(arm_model.lower_limits()[j],
+                                                         arm_model.upper_limits()[j])(rng);
+    }
+    const kinematics::IkResult solution = context_.ik(arm).Solve(X_RE_first, q_seed, local);
+    if (!solution.ok()) continue;
+    const bool seen = std::any_of(tried.begin(), tried.end(), [&](const ArmJoints& q) {
+      return MaxAbs(q - solution.q) < kDistinctRad;
+    });
+    if (seen) continue;
+    tried.push_back(solution.q);
+    // The planned approach must be able to end there (not in collision with the table or the
+    // other arm where it is now).
+    const ArmJoints& q_other = timeline(robot::Other(arm)).end_q();
+    if (!context_.planner().SegmentValid(arm, solution.q, solution.q, q_other,
+                                         options_.planner.check_resolution_rad)) {
+      continue;
+    }
+    waypoints->assign(1, {0.0, times.front(), solution.q});
+    if (TrackSpan(arm, times, waypoints)) {
+      result_.status = defaults.status;
+      result_.failed_arm = defaults.failed_arm;
+      result_.failed_demo_time_s = defaults.failed_demo_time_s;
+      result_.failed_X_RE = defaults.failed_X_RE;
+      result_.message = defaults.message;
+      return true;
+    }
+  }
+  std::ostringstream also;
+  also << " (the same from " << tried.size() - 1 << " other IK branch(es) of the act's first pose, "
+       << options_.first_waypoint_branches << " random starts)";
+  return Fail(first_status, first_arm, first_demo_t_s, first_X_RE, first_message + also.str());
+}
+
+// Every demo sample after the first waypoint (waypoints->front()), tracked from the previous
+// solution.
+bool Adapter::TrackSpan(Arm arm, const std::vector<double>& times,
+                        std::vector<TimedJoints>* waypoints) {
   for (size_t i = 1; i < times.size(); ++i) {
     const TimedJoints previous = waypoints->back();
     const TrackedStep whole = TrackStep(arm, previous.q_rad, previous.demo_t_s, times[i]);
@@ -589,25 +678,56 @@ bool Adapter::AdaptCartesian(const ActSpan& span, const std::vector<double>& tim
 // the branch exists.
 Adapter::TrackedStep Adapter::TrackStep(Arm arm, const ArmJoints& q_previous,
                                         double t_previous_s, double t_s) const {
-  const kinematics::IkSolver& ik = context_.ik(arm);
   const ArmJoints q_demo_previous = DemoJointsAt(demo_, arm, t_previous_s);
   const ArmJoints q_demo = DemoJointsAt(demo_, arm, t_s);
   const Pose X_RE = dX_RO_ * model(arm).TcpPose(q_demo);
   const ArmJoints pull = (options_.redundancy_pull * (q_demo_previous - q_previous))
                              .cwiseMax(-options_.redundancy_pull_max_rad)
                              .cwiseMin(options_.redundancy_pull_max_rad);
+  const double bound_rad = options_.max_joint_step_rad +
+                           options_.branch_step_ratio * MaxAbs(q_demo - q_demo_previous);
+  return SolveStep(arm, q_previous + (q_demo - q_demo_previous) + pull, q_previous, X_RE,
+                   bound_rad);
+}
+
+// X_RE on q_previous's branch, a step of at most bound_rad (max over joints) from it:
+//  1. the exact IK from q_seed without restarts (a restart lands on whichever branch it finds);
+//  2. a damped continuation from q_previous (near the wrist singularity the exact solve can
+//     diverge although a nearby solution on the branch exists);
+//  3. the exact solver's best configuration when it stopped within the continuation
+//     tolerances: at the edge of the workspace, with a joint at its limit, Newton and SQP
+//     stall a fraction of a millimetre short of 1e-7 (lift_rack seeds 8 and 10 under a 56 deg
+//     yaw: 0.1-0.7 mm, 1-7 mrad), while the continuation, clamped at the same limit, stalls
+//     farther off.
+Adapter::TrackedStep Adapter::SolveStep(Arm arm, const ArmJoints& q_seed,
+                                        const ArmJoints& q_previous, const Pose& X_RE,
+                                        double bound_rad) const {
   TrackedStep step;
-  step.bound_rad = options_.max_joint_step_rad +
-                   options_.branch_step_ratio * MaxAbs(q_demo - q_demo_previous);
+  step.bound_rad = bound_rad;
   auto within_bound = [&](const kinematics::IkResult& r) {
-    return r.ok() && MaxAbs(r.q - q_previous) <= step.bound_rad;
+    return r.ok() && MaxAbs(r.q - q_previous) <= bound_rad;
   };
   kinematics::IkOptions local = options_.ik;
   local.max_restarts = 0;
-  step.solution = ik.Solve(X_RE, q_previous + (q_demo - q_demo_previous) + pull, local);
+  step.solution = context_.ik(arm).Solve(X_RE, q_seed, local);
   if (!within_bound(step.solution)) {
     const kinematics::IkResult continued = ContinueOnBranch(arm, q_previous, X_RE);
-    if (within_bound(continued)) step.solution = continued;
+    if (within_bound(continued)) {
+      step.solution = continued;
+    } else if (!step.solution.ok()) {
+      const kinematics::IkResult exact = step.solution;
+      if (exact.status == kinematics::IkStatus::kNoSolution &&
+          exact.position_error_m <= options_.continuation_tolerance_m &&
+          exact.rotation_error_rad <= options_.continuation_tolerance_rad &&
+          MaxAbs(exact.q - q_previous) <= bound_rad) {
+        step.solution.status = kinematics::IkStatus::kSuccess;
+        step.solution.message.clear();
+      } else {
+        step.solution.message += "; " + (continued.ok() ? std::string("damped continuation jumps")
+                                                        : continued.message);
+        step.solution.message += JointsAtLimits(model(arm), exact.q);
+      }
+    }
   }
   step.within_bound = within_bound(step.solution);
   if (step.solution.ok()) step.step_rad = MaxAbs(step.solution.q - q_previous);
@@ -659,8 +779,52 @@ kinematics::IkResult Adapter::ContinueOnBranch(Arm arm, const ArmJoints& q_start
                           rotation_error_rad <= options_.continuation_tolerance_rad
                       ? kinematics::IkStatus::kSuccess
                       : kinematics::IkStatus::kNoSolution;
-  if (!result.ok()) result.message = "damped continuation did not converge";
+  if (!result.ok()) {
+    std::ostringstream os;
+    os << "damped continuation stopped " << position_error_m << " m, " << rotation_error_rad
+       << " rad from the pose (tolerance " << options_.continuation_tolerance_m << " m, "
+       << options_.continuation_tolerance_rad << " rad)";
+    result.message = os.str();
+  }
   return result;
+}
+
+// One step of a straight line, X_RE_from (the TCP at q_previous) to X_RE_to, appended to
+// waypoints. A step over the branch bound is divided in 2, 4, ... max_step_subdivision parts
+// (each under the same bound) before it is refused: near a singularity a short stretch of the
+// line needs fast joint motion, which division spreads over parts; a branch flip keeps its
+// whole jump in one part. Last, the exact IK with restarts, accepted only within the bound.
+bool Adapter::LineSegment(Arm arm, const ArmJoints& q_previous, const Pose& X_RE_from,
+                          const Pose& X_RE_to, std::vector<Eigen::VectorXd>* waypoints,
+                          TrackedStep* failed) const {
+  const double bound_rad = options_.max_joint_step_rad;
+  *failed = SolveStep(arm, q_previous, q_previous, X_RE_to, bound_rad);
+  if (failed->within_bound) {
+    waypoints->push_back(failed->solution.q);
+    return true;
+  }
+  for (int parts = 2; parts <= options_.max_step_subdivision; parts *= 2) {
+    std::vector<Eigen::VectorXd> sub_waypoints;
+    ArmJoints q = q_previous;
+    bool all_within = true;
+    for (int k = 1; k <= parts && all_within; ++k) {
+      const Pose X_RE = geometry::Interpolate(X_RE_from, X_RE_to, static_cast<double>(k) / parts);
+      const TrackedStep part = SolveStep(arm, q, q, X_RE, bound_rad);
+      all_within = part.within_bound;
+      q = part.solution.q;
+      sub_waypoints.push_back(q);
+    }
+    if (all_within) {
+      waypoints->insert(waypoints->end(), sub_waypoints.begin(), sub_waypoints.end());
+      return true;
+    }
+  }
+  const kinematics::IkResult restarted = context_.ik(arm).Solve(X_RE_to, q_previous, options_.ik);
+  if (restarted.ok() && MaxAbs(restarted.q - q_previous) <= bound_rad) {
+    waypoints->push_back(restarted.q);
+    return true;
+  }
+  return false;
 }
 
 // Joint-space replay (Rearrange-Act, Rearrange-Rearrange): the object is back at its demo
@@ -844,6 +1008,8 @@ void AdaptOptions::Validate() const {
           "redundancy_pull_max_rad must be within [0, max_joint_step_rad]");
   require(max_step_subdivision >= 1 && max_step_subdivision <= 64,
           "max_step_subdivision must be within [1, 64]");
+  require(first_waypoint_branches >= 0 && first_waypoint_branches <= 1000,
+          "first_waypoint_branches must be within [0, 1000]");
   require(std::isfinite(linear_step_m) && linear_step_m > 0.0,
           "linear_step_m must be finite and > 0 m");
   require(std::isfinite(linear_step_rad) && linear_step_rad > 0.0,

@@ -149,15 +149,31 @@ Footprint ObjectFootprint(const sim::ObjectDescription& object) {
   return f;
 }
 
-Eigen::Vector2d SupportSize(const sim::ObjectDescription& object, const ClutterOptions& clutter) {
-  // The support's top must carry the object at any yaw it has relative to it (it turns with the
-  // object, so the object's own box plus a 2 cm rim), and at least the configured size.
+/// The 6dof+ support's top in the object's frame: its centre and size.
+struct SupportTop {
+  Eigen::Vector2d center_O = Eigen::Vector2d::Zero();
+  Eigen::Vector2d size_m = Eigen::Vector2d::Zero();
+};
+
+SupportTop SupportTopFor(const sim::ObjectDescription& object, const ClutterOptions& clutter) {
+  // The top must carry the object at any yaw it has relative to it; it turns with the object,
+  // so the object's own bounding box plus a 2 cm rim, centred on the box (a pan's handle
+  // reaches 17 cm from its origin on one side and 6 cm on the other: a top centred on the
+  // origin reached 19 cm towards where the rearranging arm sets the pan down), and at least
+  // the configured size.
+  constexpr double kRimM = 0.02;
+  SupportTop top;
+  top.size_m = clutter.support_size_m;
   const std::vector<GeomBox> boxes = ObjectBoxes(object);
-  Eigen::Vector2d extent = Eigen::Vector2d::Zero();
+  if (boxes.empty()) return top;
+  Eigen::Vector2d lo = Eigen::Vector2d::Constant(1e9), hi = -lo;
   for (const GeomBox& b : boxes) {
-    extent = extent.cwiseMax((b.center_O.head<2>().cwiseAbs() + b.half.head<2>()));
+    lo = lo.cwiseMin((b.center_O - b.half).head<2>());
+    hi = hi.cwiseMax((b.center_O + b.half).head<2>());
   }
-  return (2.0 * extent + Eigen::Vector2d::Constant(0.04)).cwiseMax(clutter.support_size_m);
+  top.center_O = 0.5 * (lo + hi);
+  top.size_m = (hi - lo + Eigen::Vector2d::Constant(2.0 * kRimM)).cwiseMax(top.size_m);
+  return top;
 }
 
 // --- The + conditions' changes --------------------------------------------------------------
@@ -483,12 +499,16 @@ TestPlacement SampleTestPlacement(const TaskSpec& task, Condition condition, std
   // 6dof+: the objects lie on a support whose top face passes through the pivot; it is raised
   // until the top face's lowest corner is at the table, so that nothing dips into the table.
   const Eigen::Matrix3d R_support = R_tilt * R_yaw * pivot_object.X_RO.rotation().toRotationMatrix();
-  const Eigen::Vector2d support_half = 0.5 * SupportSize(pivot_object.object, clutter);
+  const SupportTop support_top = SupportTopFor(pivot_object.object, clutter);
+  const Eigen::Vector2d support_half = 0.5 * support_top.size_m;
+  const Eigen::Vector3d support_center_S(support_top.center_O.x(), support_top.center_O.y(), 0.0);
   double lift_m = 0.0;
   if (condition == Condition::k6DofPlus) {
     for (double sx : {-1.0, 1.0}) {
       for (double sy : {-1.0, 1.0}) {
-        const Eigen::Vector3d corner = R_support * Eigen::Vector3d(sx * support_half.x(), sy * support_half.y(), 0.0);
+        const Eigen::Vector3d corner =
+            R_support * (support_center_S +
+                         Eigen::Vector3d(sx * support_half.x(), sy * support_half.y(), 0.0));
         lift_m = std::max(lift_m, -corner.z());
       }
     }
@@ -511,7 +531,8 @@ TestPlacement SampleTestPlacement(const TaskSpec& task, Condition condition, std
 
   ChangeLooks(clutter, extra, &p.scene);
   if (condition == Condition::k6DofPlus) {
-    const Pose X_R_top(Eigen::Quaterniond(R_support), p.X_RO.at(task.task_object).translation());
+    const Pose X_R_top(Eigen::Quaterniond(R_support),
+                       p.X_RO.at(task.task_object).translation() + R_support * support_center_S);
     p.support = "tilt_support";
     p.scene.objects.push_back(SupportInstance(p.support, X_R_top, 2.0 * support_half, extra.Next()));
   }

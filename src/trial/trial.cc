@@ -64,7 +64,8 @@ Sample At(const coordination::JointTrajectory& trajectory, robot::Arm arm, doubl
 /// over the period), the gripper command the current one.
 double Execute(robot::Robot& robot, const coordination::JointTrajectory& trajectory,
                const std::atomic<bool>* stop,
-               const std::function<void(const TrialStatus&)>& on_status) {
+               const std::function<void(const TrialStatus&)>& on_status,
+               const std::function<void(double t_s)>& on_period) {
   const double period_s = robot.control_period_s();
   const double t0_s = robot.ReadJointState().stamp_s;
   double t_s = 0.0;
@@ -87,6 +88,7 @@ double Execute(robot::Robot& robot, const coordination::JointTrajectory& traject
     }
     robot.WaitForNextPeriod();
     t_s += period_s;
+    if (on_period) on_period(t_s);
     if (on_status) {
       TrialStatus status;
       status.phase = TrialStatus::Phase::kExecute;
@@ -386,7 +388,22 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
   }
   say("executing the adapted trajectory (" +
       std::to_string(adapted.trajectory.duration_s()).substr(0, 4) + " s)");
-  result.execution_s = Execute(robot, adapted.trajectory, options.stop, options.on_status);
+  // With a video asked for, the replay is in it too: both cameras every fifth period (0.5 s at
+  // 10 Hz), rendered only then (the controller needs no images while it replays).
+  std::function<void(double)> on_period;
+  if (options.keep_frames) {
+    const double servo_end_s = result.video.empty() ? 0.0 : result.video.back().t_s;
+    int period = 0;
+    on_period = [&, servo_end_s, period](double t_s) mutable {
+      constexpr int kReplayFrameEvery = 5;
+      if (++period % kReplayFrameEvery != 0) return;
+      result.video.push_back({servo_end_s + t_s, "replay",
+                              world->CaptureCamera(kGlobalCamera, false).frame.rgb.clone(),
+                              world->CaptureCamera(kWristCamera, false).frame.rgb.clone()});
+    };
+  }
+  result.execution_s =
+      Execute(robot, adapted.trajectory, options.stop, options.on_status, on_period);
   if (options.stop != nullptr && options.stop->load()) {
     result.interrupted = true;
     result.failure_stage = "execute";

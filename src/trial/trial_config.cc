@@ -819,6 +819,7 @@ void Visit(Fields& f, coordination::AdaptOptions& o) {
   // Its bound (<= max_joint_step_rad) is checked by AdaptOptions::Validate().
   f.Number("redundancy_pull_max_rad", o.redundancy_pull_max_rad, Ge(0.0), "rad");
   f.Integer("max_step_subdivision", o.max_step_subdivision, Closed(1, 64));
+  f.Integer("first_waypoint_branches", o.first_waypoint_branches, Closed(0, 1000));
   f.Number("linear_step_m", o.linear_step_m, Gt(0.0), "m");
   f.Number("linear_step_rad", o.linear_step_rad, Gt(0.0), "rad");
   f.Number("act_velocity_scale", o.act_velocity_scale, OpenClosed(0.0, 1.0));

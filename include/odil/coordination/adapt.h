@@ -98,6 +98,10 @@ struct AdaptOptions {
   /// A tracking step that exceeds the branch-jump bound is tried again with the demo step
   /// divided in 2, 4, ... up to this many parts (each part under the same bound); 1 disables.
   int max_step_subdivision = 8;
+  /// A Cartesian act that fails from its first waypoint's IK branch is tried again from up to
+  /// this many random IK starts of its first pose (distinct solutions only; not for the servo
+  /// arm, which starts the act at the bottleneck on its own branch); 0 disables.
+  int first_waypoint_branches = 8;
   /// Straight-line key-pose moves are interpolated with at most this translation (m) and
   /// rotation (rad) between IK waypoints: small against max_joint_step_rad, and the TCP stays
   /// within 2e-5 m of the line between them, TOTG's blends included (measured in the tests).

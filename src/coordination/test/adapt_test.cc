@@ -146,6 +146,16 @@ class AdaptTest : public ::testing::Test {
     path.duration_s = duration_s;
     return path;
   }
+  // A demo whose right arm stretches out (shoulder and elbow joints only): its TCP moves 23 cm
+  // away from the shoulder by demo t = 2 s.
+  static JointTrajectory StretchingDemo() {
+    JointPath path = RightPath(2.4);
+    path.wiggle = ArmJoints::Zero();
+    path.delta = ArmJoints::Zero();
+    path.delta[1] = -0.6;
+    path.delta[3] = -0.8;
+    return MakeDemo(LeftPath(2.4), path, 2.4);
+  }
   static JointPath RightPath(double duration_s) {
     JointPath path;
     path.q0 = Home(Arm::kRight);
@@ -670,12 +680,7 @@ TEST_F(AdaptTest, RedundancyPullBringsTheElbowBackToTheDemos) {
 // becomes unreachable anyway (ik_failed at or before the first provably unreachable pose).
 TEST_F(AdaptTest, PathLeavingTheWorkspaceIsRefusedWhereItsBranchEnds) {
   const kinematics::ArmModel& model = Model(Arm::kRight);
-  JointPath path = RightPath(2.4);
-  path.wiggle = ArmJoints::Zero();
-  path.delta = ArmJoints::Zero();
-  path.delta[1] = -0.6;
-  path.delta[3] = -0.8;
-  const JointTrajectory demo = MakeDemo(LeftPath(2.4), path, 2.4);
+  const JointTrajectory demo = StretchingDemo();
   const Eigen::Vector3d p_RE_end = model.TcpPose(DemoAt(demo, Arm::kRight, 2.0)).translation();
   const Eigen::Vector3d u = (p_RE_end - model.shoulder_R()).normalized();
   const double beyond_reach_m = 0.01;
@@ -733,6 +738,50 @@ TEST_F(AdaptTest, PathLeavingTheWorkspaceIsRefusedWhereItsBranchEnds) {
   std::printf("branch jump refused at demo t = %.2f s; divided: %s at %.2f s; proof %.2f s\n",
               r.failed_demo_time_s, ToString(divided.status), divided.failed_demo_time_s,
               t_proof);
+}
+
+// Just past the edge of the workspace (the path's end a fraction of a millimetre beyond what
+// the arm reaches), the exact IK stalls short of its 1e-7 tolerance; its best configuration is
+// accepted within the continuation tolerances (0.5 mm / 0.5 deg) instead of refusing the whole
+// act (lift_rack under a 56 deg yaw, joint 2 at its limit). The edge is found by bisection with
+// the acceptance disabled (a tolerance of 1 um); 0.2 mm past it the default adapts, every
+// waypoint within 0.5 mm of the transformed demo, and the strict setting refuses.
+TEST_F(AdaptTest, PathEndingJustPastTheWorkspaceEdgeIsFollowedWithinTheTolerance) {
+  const kinematics::ArmModel& model = Model(Arm::kRight);
+  const JointTrajectory demo = StretchingDemo();
+  const Eigen::Vector3d p_RE_end = model.TcpPose(DemoAt(demo, Arm::kRight, 2.0)).translation();
+  const Eigen::Vector3d u = (p_RE_end - model.shoulder_R()).normalized();
+  TaskPlan plan;
+  plan.paradigm = Paradigm::kActAct;
+  plan.primitives[1] = {Act(0.4, 2.0)};
+  const robot::JointState current = AtTestBottleneck(demo, Pose::Identity());
+  AdaptOptions strict;
+  strict.continuation_tolerance_m = 1e-6;
+  strict.continuation_tolerance_rad = 1e-6;
+  auto shifted = [&](double shift_m) { return Pose::FromTranslation(shift_m * u); };
+  // Bisection on the outward shift: [reachable, not reachable] under the strict setting.
+  double lo = 0.0, hi = 0.2;
+  ASSERT_TRUE(Adapt(plan, demo, shifted(lo), current, *context_, strict).ok());
+  ASSERT_FALSE(Adapt(plan, demo, shifted(hi), current, *context_, strict).ok());
+  while (hi - lo > 2e-5) {
+    const double mid = 0.5 * (lo + hi);
+    (Adapt(plan, demo, shifted(mid), current, *context_, strict).ok() ? lo : hi) = mid;
+  }
+  const double shift_m = hi + 2e-4;
+  EXPECT_FALSE(Adapt(plan, demo, shifted(shift_m), current, *context_, strict).ok());
+  const AdaptResult r = Adapt(plan, demo, shifted(shift_m), current, *context_);
+  ExpectWellFormed(r, current, AdaptOptions());
+  double worst_m = 0.0;
+  for (const TimedJoints& w : r.act_waypoints[1]) {
+    const Pose X_RE_expected = shifted(shift_m) * model.TcpPose(DemoAt(demo, Arm::kRight, w.demo_t_s));
+    const Pose X_RE = model.TcpPose(w.q_rad);
+    worst_m = std::max(worst_m, geometry::TranslationDistance(X_RE, X_RE_expected));
+    EXPECT_LE(geometry::RotationDistance(X_RE, X_RE_expected), AdaptOptions().continuation_tolerance_rad);
+  }
+  EXPECT_LE(worst_m, AdaptOptions().continuation_tolerance_m);
+  EXPECT_GT(worst_m, 1e-5) << "the end is past the edge: not reached exactly";
+  std::printf("edge of the workspace %.2f mm out; 0.2 mm past it the worst waypoint is %.3f mm "
+              "off\n", 1e3 * hi, 1e3 * worst_m);
 }
 
 // A stabilize that starts while the other arm acts (in the demo) runs before those acts: the

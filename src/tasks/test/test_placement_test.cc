@@ -124,12 +124,12 @@ TEST(TestPlacement, SixDofPlusTiltsUpToThirtyDegreesOnASupport) {
     EXPECT_NEAR(tilt, p.tilt_rad.norm(), 0.06);  // Rx then Ry compose to about the norm.
     largest = std::max(largest, tilt);
     extremes = extremes.cwiseMax(p.tilt_rad.cwiseAbs());
-    // The object lies on the support's top face: same position, same tilt.
+    // The object lies on the support's top face: its origin in the top's plane, same tilt.
     ASSERT_EQ(p.support, "tilt_support");
     const auto support = p.scene.FindObject(p.support);
     ASSERT_TRUE(support.has_value());
     const Pose& X_R_top = p.scene.objects[*support].X_RO;
-    EXPECT_LT((X_R_top.translation() - X_RO.translation()).norm(), 1e-12);
+    EXPECT_NEAR((X_R_top.inverse() * X_RO.translation()).z(), 0.0, 1e-12);
     EXPECT_NEAR((X_R_top.rotation() * Eigen::Vector3d::UnitZ())
                     .dot(X_RO.rotation() * Eigen::Vector3d::UnitZ()), 1.0, 1e-12);
     EXPECT_FALSE(p.scene.objects[*support].object.free);
@@ -139,6 +139,23 @@ TEST(TestPlacement, SixDofPlusTiltsUpToThirtyDegreesOnASupport) {
   }
   EXPECT_GT(largest, 0.95 * max_tilt);
   EXPECT_GT(extremes.minCoeff(), 0.9 * max_tilt);  // Both axes are used.
+}
+
+// The support's top is centred on the object's footprint, not on its origin: the pan's handle
+// reaches 174 mm along its y and its disc 60 mm the other way, so the top's centre is 57 mm
+// along the handle, and the top (footprint plus a 2 cm rim) 274 mm long.
+TEST(TestPlacement, SixDofPlusSupportIsCentredOnTheFootprint) {
+  const TaskSpec task = LoadTask("hang_pan");
+  for (std::uint64_t seed = 0; seed < 10; ++seed) {
+    SCOPED_TRACE("seed " + std::to_string(seed));
+    const TestPlacement p = SampleTestPlacement(task, Condition::k6DofPlus, seed);
+    const Pose& X_RO = p.X_RO.at("pan");
+    const Pose& X_R_top = p.scene.objects[*p.scene.FindObject(p.support)].X_RO;
+    const Eigen::Vector3d center_O = X_RO.inverse() * X_R_top.translation();
+    EXPECT_NEAR(center_O.x(), 0.0, 1e-9);
+    EXPECT_NEAR(center_O.y(), 0.5 * (0.174 - 0.06), 1e-9);
+    EXPECT_NEAR(center_O.z(), 0.0, 1e-9);
+  }
 }
 
 // Distractors, one of them the task object's shape with another print, on free table spots.
