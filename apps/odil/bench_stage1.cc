@@ -80,6 +80,7 @@ struct CandidateScore {
   perception::RegistrationStatus status = perception::RegistrationStatus::kInvalidInput;
   std::string message;
   double fitness = 0.0, rmse_mm = 0.0, ncc = 0.0;
+  double depth_agreement = 0.0, depth_visible = 0.0;  // Against the live depth image.
   double error_mm = NAN, error_deg = NAN;  // Of its prior against the true test bottleneck.
   bool right = false;
 };
@@ -179,6 +180,8 @@ SceneScore ScoreScene(const demo::Demonstration& demo, const tasks::TaskSpec& ta
     c.fitness = r.fitness;
     c.rmse_mm = 1e3 * r.inlier_rmse_m;
     c.ncc = r.color_ncc;
+    c.depth_agreement = r.depth_agreement;
+    c.depth_visible = r.visible_fraction;
     if (!r.hypotheses.empty()) {
       const Pose prior = perception::BottleneckPriorFromGlobal(X_RCg, r.dX_CgO, demo.X_RB);
       c.error_mm = 1e3 * geometry::TranslationDistance(prior, X_RBt_true);
@@ -255,6 +258,8 @@ json ToJson(const SceneScore& s) {
                           {"fitness", c.fitness},
                           {"inlier_rmse_mm", c.rmse_mm},
                           {"color_ncc", c.ncc},
+                          {"depth_agreement", c.depth_agreement},
+                          {"depth_visible_fraction", c.depth_visible},
                           {"prior_error_mm", std::isfinite(c.error_mm) ? json(c.error_mm) : json()},
                           {"prior_error_deg", std::isfinite(c.error_deg) ? json(c.error_deg) : json()},
                           {"right", c.right}});

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <random>
 #include <sstream>
@@ -165,7 +166,11 @@ class Adapter {
   bool AdaptReplay(const ActSpan& span, const std::vector<double>& times,
                    std::vector<TimedJoints>* waypoints);
   bool MoveLinear(Arm arm, const Pose& X_RE_goal, double demo_t_s, const std::string& what);
-  bool MovePlannedToPose(Arm arm, const Pose& X_RE_goal, double demo_t_s, const std::string& what);
+  bool LinePath(Arm arm, const ArmJoints& q_start, const Pose& X_RE_goal,
+                std::vector<Eigen::VectorXd>* waypoints, TrackedStep* failed, int* failed_step,
+                int* steps) const;
+  bool MovePlannedToPose(Arm arm, const Pose& X_RE_goal, double demo_t_s, const std::string& what,
+                         const std::vector<Pose>& lines_after);
   bool MovePlannedToJoints(Arm arm, const ArmJoints& q_goal, double demo_t_s,
                            const std::string& what);
   void ReplayGripper(const ActSpan& span, double t0_s, double block_begin_s, double scale);
@@ -400,8 +405,16 @@ bool Adapter::RunPlannedPrimitive(Arm arm, int index, const std::string& note) {
                                                 : "robot frame, as demonstrated")
          << ")";
     const double t_begin = line.end_time_s();
+    // A planned key pose's goal configuration must let the straight lines that follow it run
+    // (look-ahead): the IK goal nearest the arm can put a joint where the next line drives it
+    // onto its limit (uncover_scissor seed 10: joint 2, 5 mm into the line to the scissors).
+    std::vector<Pose> lines_after;
+    for (size_t n = k + 1; n < p.key_poses.size() && p.key_poses[n].linear; ++n) {
+      lines_after.push_back(KeyPoseTarget(p.key_poses[n], dX_RO_));
+    }
     const bool moved = key.linear ? MoveLinear(arm, X_RE_goal, p.t_begin_s, what.str())
-                                  : MovePlannedToPose(arm, X_RE_goal, p.t_begin_s, what.str());
+                                  : MovePlannedToPose(arm, X_RE_goal, p.t_begin_s, what.str(),
+                                                      lines_after);
     if (!moved) return false;
     Phase motion{arm,         p.kind,
                  index,       key.linear ? PhaseKind::kLinear : PhaseKind::kPlanned,
@@ -429,10 +442,30 @@ bool Adapter::RunPlannedPrimitive(Arm arm, int index, const std::string& note) {
 }
 
 bool Adapter::MovePlannedToPose(Arm arm, const Pose& X_RE_goal, double demo_t_s,
-                                const std::string& what) {
+                                const std::string& what, const std::vector<Pose>& lines_after) {
   const ArmJoints& q_other = timeline(robot::Other(arm)).end_q();
-  const planning::PlanResult plan = context_.planner().PlanToPose(
-      arm, timeline(arm).end_q(), X_RE_goal, q_other, options_.planner);
+  std::function<bool(const ArmJoints&)> lines_run;
+  if (!lines_after.empty()) {
+    lines_run = [&](const ArmJoints& q_goal) {
+      ArmJoints q = q_goal;
+      for (const Pose& X_RE_next : lines_after) {
+        std::vector<Eigen::VectorXd> waypoints;
+        TrackedStep failed;
+        int failed_step = 0, steps = 0;
+        if (!LinePath(arm, q, X_RE_next, &waypoints, &failed, &failed_step, &steps)) return false;
+        q = waypoints.back();
+      }
+      return true;
+    };
+  }
+  planning::PlanResult plan = context_.planner().PlanToPose(
+      arm, timeline(arm).end_q(), X_RE_goal, q_other, options_.planner, lines_run);
+  if (!plan.ok() && lines_run) {
+    // No goal lets the lines run: plan to the nearest goal anyway, and the line that fails
+    // reports where and why.
+    plan = context_.planner().PlanToPose(arm, timeline(arm).end_q(), X_RE_goal, q_other,
+                                         options_.planner);
+  }
   if (!plan.ok()) {
     return Fail(AdaptStatus::kPlanningFailed, arm, demo_t_s, X_RE_goal,
                 ArmName(arm) + " arm " + what + " at " + Describe(X_RE_goal) + ": " +
@@ -457,27 +490,45 @@ bool Adapter::MovePlannedToJoints(Arm arm, const ArmJoints& q_goal, double demo_
   return true;
 }
 
-// A straight Cartesian line (linear in translation, slerp in rotation) from the arm's TCP to
-// the goal, IK waypoint to waypoint seeded from the previous one, timed by TOTG.
-bool Adapter::MoveLinear(Arm arm, const Pose& X_RE_goal, double demo_t_s, const std::string& what) {
-  const kinematics::ArmModel& arm_model = model(arm);
-  const ArmJoints q_start = timeline(arm).end_q();
-  const Pose X_RE_start = arm_model.TcpPose(q_start);
+// The IK waypoints of a straight Cartesian line (linear in translation, slerp in rotation)
+// from q_start's TCP to the goal, each seeded from the previous one (LineSegment). On failure
+// `failed` is the step that failed and *failed_step its index (1-based) of *steps.
+bool Adapter::LinePath(Arm arm, const ArmJoints& q_start, const Pose& X_RE_goal,
+                       std::vector<Eigen::VectorXd>* waypoints, TrackedStep* failed,
+                       int* failed_step, int* steps) const {
+  const Pose X_RE_start = model(arm).TcpPose(q_start);
   const double steps_for_translation =
       geometry::TranslationDistance(X_RE_start, X_RE_goal) / options_.linear_step_m;
   const double steps_for_rotation =
       geometry::RotationDistance(X_RE_start, X_RE_goal) / options_.linear_step_rad;
-  const int steps =
+  *steps =
       std::max(1, static_cast<int>(std::ceil(std::max(steps_for_translation, steps_for_rotation))));
-  std::vector<Eigen::VectorXd> waypoints = {q_start};
-  for (int i = 1; i <= steps; ++i) {
+  waypoints->assign(1, q_start);
+  for (int i = 1; i <= *steps; ++i) {
     const Pose X_RE_from =
-        geometry::Interpolate(X_RE_start, X_RE_goal, static_cast<double>(i - 1) / steps);
-    const Pose X_RE = geometry::Interpolate(X_RE_start, X_RE_goal, static_cast<double>(i) / steps);
-    TrackedStep failed;
-    if (LineSegment(arm, waypoints.back(), X_RE_from, X_RE, &waypoints, &failed)) continue;
+        geometry::Interpolate(X_RE_start, X_RE_goal, static_cast<double>(i - 1) / *steps);
+    const Pose X_RE = geometry::Interpolate(X_RE_start, X_RE_goal, static_cast<double>(i) / *steps);
+    if (!LineSegment(arm, waypoints->back(), X_RE_from, X_RE, waypoints, failed)) {
+      *failed_step = i;
+      return false;
+    }
+  }
+  return true;
+}
+
+// A straight line from the arm's TCP to the goal (LinePath), timed by TOTG.
+bool Adapter::MoveLinear(Arm arm, const Pose& X_RE_goal, double demo_t_s, const std::string& what) {
+  const kinematics::ArmModel& arm_model = model(arm);
+  std::vector<Eigen::VectorXd> waypoints;
+  TrackedStep failed;
+  int failed_step = 0, steps = 0;
+  if (!LinePath(arm, timeline(arm).end_q(), X_RE_goal, &waypoints, &failed, &failed_step,
+                &steps)) {
+    const Pose X_RE = geometry::Interpolate(arm_model.TcpPose(timeline(arm).end_q()), X_RE_goal,
+                                            static_cast<double>(failed_step) / steps);
     std::ostringstream os;
-    os << ArmName(arm) << " arm " << what << ": straight line, step " << i << "/" << steps;
+    os << ArmName(arm) << " arm " << what << ": straight line, step " << failed_step << "/"
+       << steps;
     if (!failed.solution.ok()) {
       os << " at " << Describe(X_RE) << ": IK " << kinematics::ToString(failed.solution.status)
          << ": " << failed.solution.message;

@@ -337,6 +337,14 @@ void GlobalRegistrationOptions::Validate() const {
   Require(score_tie >= 0.0, "score_tie", "must be >= 0, got " + Num(score_tie));
   Require(min_fitness >= 0.0 && min_fitness <= 1.0, "min_fitness",
           "must be in [0, 1], got " + Num(min_fitness));
+  Require(depth_agreement_m > 0.0 && std::isfinite(depth_agreement_m), "depth_agreement_m",
+          "must be > 0, got " + Num(depth_agreement_m));
+  Require(min_depth_agreement >= 0.0 && min_depth_agreement <= 1.0, "min_depth_agreement",
+          "must be in [0, 1], got " + Num(min_depth_agreement));
+  Require(min_visible_fraction >= 0.0 && min_visible_fraction <= 1.0, "min_visible_fraction",
+          "must be in [0, 1], got " + Num(min_visible_fraction));
+  Require(min_fitness_occluded >= 0.0 && min_fitness_occluded <= 1.0, "min_fitness_occluded",
+          "must be in [0, 1], got " + Num(min_fitness_occluded));
   Require(max_inlier_rmse_m > 0.0, "max_inlier_rmse_m",
           "must be > 0, got " + Num(max_inlier_rmse_m));
   Require(min_color_ncc >= -1.0 && min_color_ncc <= 1.0, "min_color_ncc",
@@ -454,6 +462,50 @@ int GlobalRegistration::demo_points() const {
 }
 Eigen::Vector3d GlobalRegistration::up_Cg() const { return impl_->up_Cg; }
 bool GlobalRegistration::demo_textured() const { return impl_->demo_textured; }
+
+namespace {
+
+struct DepthComparison {
+  double agreement = 0.0;         // agree / (agree + conflict).
+  double visible_fraction = 0.0;  // (agree + conflict) / demo points.
+};
+
+// Render and compare: the demo points moved by dX_CgO into the live view, projected into the
+// live depth image (the same camera), each against the depth there. Agree: within
+// tolerance_m. Conflict: the live surface is farther (the camera sees through where the
+// object should be). Hidden (nearer live surface), off the image, behind the camera or
+// without live depth: not compared.
+DepthComparison CompareWithLiveDepth(const O3dCloud& demo_Cg, const geometry::Pose& dX_CgO,
+                                     const camera::RgbdFrame& live, double tolerance_m) {
+  const camera::Intrinsics& K = live.intrinsics;
+  const Eigen::Matrix3d R = dX_CgO.rotation_matrix();
+  const Eigen::Vector3d t = dX_CgO.translation();
+  int agree = 0, conflict = 0;
+  for (const Eigen::Vector3d& p_demo : demo_Cg.points_) {
+    const Eigen::Vector3d p = R * p_demo + t;
+    if (p.z() <= 1e-6) continue;
+    const int u = static_cast<int>(std::lround(K.fx * p.x() / p.z() + K.cx));
+    const int v = static_cast<int>(std::lround(K.fy * p.y() / p.z() + K.cy));
+    if (u < 0 || v < 0 || u >= K.width || v >= K.height) continue;
+    const float z_live = live.depth_m.at<float>(v, u);
+    if (!(z_live > 0.0f)) continue;
+    const double dz = static_cast<double>(z_live) - p.z();
+    if (dz > tolerance_m) {
+      ++conflict;
+    } else if (dz >= -tolerance_m) {
+      ++agree;
+    }
+  }
+  DepthComparison c;
+  const int compared = agree + conflict;
+  if (compared > 0) c.agreement = static_cast<double>(agree) / compared;
+  if (!demo_Cg.points_.empty()) {
+    c.visible_fraction = static_cast<double>(compared) / static_cast<double>(demo_Cg.points_.size());
+  }
+  return c;
+}
+
+}  // namespace
 
 RegistrationResult GlobalRegistration::Register(const camera::RgbdFrame& live,
                                                 const cv::Mat& live_mask) const {
@@ -767,9 +819,28 @@ RegistrationResult GlobalRegistration::Register(const camera::RgbdFrame& live,
   r.fitness = best.fitness;
   r.inlier_rmse_m = best.inlier_rmse_m;
   r.color_ncc = best.color_ncc;
-  if (r.fitness < o.min_fitness) {
+  bool fitness_ok = r.fitness >= o.min_fitness;
+  std::string occlusion_note;
+  if (o.occlusion_aware_fitness) {
+    const DepthComparison seen = CompareWithLiveDepth(source, r.dX_CgO, live, o.depth_agreement_m);
+    r.depth_agreement = seen.agreement;
+    r.visible_fraction = seen.visible_fraction;
+  }
+  if (!fitness_ok && o.occlusion_aware_fitness) {
+    const DepthComparison seen{r.depth_agreement, r.visible_fraction};
+    fitness_ok = r.fitness >= o.min_fitness_occluded &&
+                 seen.visible_fraction >= o.min_visible_fraction &&
+                 seen.agreement >= o.min_depth_agreement;
+    occlusion_note = "; against the live depth " + Num(seen.agreement) + " of the " +
+                     Num(seen.visible_fraction) + " compared agree (needs min_fitness_occluded " +
+                     Num(o.min_fitness_occluded) + ", min_visible_fraction " +
+                     Num(o.min_visible_fraction) + ", min_depth_agreement " +
+                     Num(o.min_depth_agreement) + ")";
+  }
+  if (!fitness_ok) {
     r.status = RegistrationStatus::kLowFitness;
-    r.message = "best fitness " + Num(r.fitness) + " < min_fitness " + Num(o.min_fitness);
+    r.message =
+        "best fitness " + Num(r.fitness) + " < min_fitness " + Num(o.min_fitness) + occlusion_note;
   } else if (r.inlier_rmse_m > o.max_inlier_rmse_m) {
     r.status = RegistrationStatus::kHighRmse;
     r.message = "best inlier RMSE " + Num(r.inlier_rmse_m) + " m > max_inlier_rmse_m " +

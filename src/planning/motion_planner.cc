@@ -184,9 +184,10 @@ PlanResult MotionPlanner::PlanToConfiguration(Arm arm, const ArmJoints& q_start,
   return result;
 }
 
-PlanResult MotionPlanner::PlanToPose(Arm arm, const ArmJoints& q_start,
-                                     const geometry::Pose& X_RE_goal, const ArmJoints& q_other,
-                                     const PlannerOptions& options) const {
+PlanResult MotionPlanner::PlanToPose(
+    Arm arm, const ArmJoints& q_start, const geometry::Pose& X_RE_goal, const ArmJoints& q_other,
+    const PlannerOptions& options,
+    const std::function<bool(const ArmJoints&)>& goal_filter) const {
   PlanResult result;
   if (!X_RE_goal.translation().allFinite() || !X_RE_goal.rotation().coeffs().allFinite()) {
     result.message = "non-finite goal pose";
@@ -196,6 +197,7 @@ PlanResult MotionPlanner::PlanToPose(Arm arm, const ArmJoints& q_start,
   std::vector<ArmJoints> goals;
   kinematics::IkOptions ik_options = options.ik;
   std::string last_reason;
+  int filtered = 0;  // Collision-free goals the caller's filter refused.
   for (int attempt = 0; attempt < options.ik_attempts; ++attempt) {
     ik_options.seed = options.seed * 1000 + attempt;
     // The first attempt starts at the current configuration (the nearest branch); later ones
@@ -219,11 +221,26 @@ PlanResult MotionPlanner::PlanToPose(Arm arm, const ArmJoints& q_start,
       last_reason = "IK solution collides: " + pair.a + " / " + pair.b;
       continue;
     }
+    if (goal_filter) {
+      const bool seen = std::any_of(goals.begin(), goals.end(), [&](const ArmJoints& q) {
+        return (q - sol.q).cwiseAbs().maxCoeff() < 1e-3;
+      });
+      if (seen) continue;
+      if (!goal_filter(sol.q)) {
+        ++filtered;
+        continue;
+      }
+    }
     goals.push_back(sol.q);
   }
   if (goals.empty()) {
     result.status = PlanStatus::kNoIkSolution;
     result.message = last_reason.empty() ? "no IK solution" : last_reason;
+    if (filtered > 0) {
+      result.message = std::to_string(filtered) +
+                       " collision-free IK goal(s), none accepted by the caller's filter" +
+                       (last_reason.empty() ? "" : "; other attempts: " + last_reason);
+    }
     return result;
   }
   std::sort(goals.begin(), goals.end(), [&](const ArmJoints& a, const ArmJoints& b) {

@@ -533,6 +533,11 @@ void Visit(Fields& f, perception::GlobalRegistrationOptions& o) {
   f.Number("min_fitness", o.min_fitness, Closed(0.0, 1.0));
   f.Number("max_inlier_rmse_m", o.max_inlier_rmse_m, Gt(0.0), "m");
   f.Number("min_color_ncc", o.min_color_ncc, Closed(-1.0, 1.0));
+  f.Flag("occlusion_aware_fitness", o.occlusion_aware_fitness);
+  f.Number("depth_agreement_m", o.depth_agreement_m, Gt(0.0), "m");
+  f.Number("min_depth_agreement", o.min_depth_agreement, Closed(0.0, 1.0));
+  f.Number("min_visible_fraction", o.min_visible_fraction, Closed(0.0, 1.0));
+  f.Number("min_fitness_occluded", o.min_fitness_occluded, Closed(0.0, 1.0));
   f.Number("distinct_rotation_rad", o.distinct_rotation_rad, OpenClosed(0.0, M_PI), "rad");
   f.Integer("support_yaw_hypotheses", o.support_yaw_hypotheses, Ge(0));
   f.Flag("slide_hypotheses", o.slide_hypotheses);

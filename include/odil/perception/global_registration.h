@@ -191,6 +191,23 @@ struct GlobalRegistrationOptions {
   double min_fitness = 0.5;
   double max_inlier_rmse_m = 0.006;
   double min_color_ncc = 0.3;
+  /// Occlusion-aware fitness. Fitness counts the demo points with a live point of the mask
+  /// nearby, so a task object partly hidden behind an occluder, seen tilted (other faces), or
+  /// split by the segmenter scores low in its right pose (lift_rack 6dof+: 0.29 at 8 mm / 1 deg
+  /// from the truth). The best hypothesis is then also compared with the whole live depth image
+  /// (render and compare): every demo point moved into the live view and projected; where the
+  /// live depth is within depth_agreement_m of the point it agrees, where it is farther the
+  /// camera sees through where the object should be (a conflict), where it is nearer something
+  /// hides the point (not counted). Below min_fitness, the fitness gate still passes when
+  /// fitness >= min_fitness_occluded, at least min_visible_fraction of the demo points were
+  /// compared, and at least min_depth_agreement of those agree. A pose slid off the object or
+  /// turned on it sees through it in many places; a look-alike of the same shape passes this
+  /// test as it passes fitness, and the colour gate decides. false: fitness alone.
+  bool occlusion_aware_fitness = true;
+  double depth_agreement_m = 0.01;
+  double min_depth_agreement = 0.9;
+  double min_visible_fraction = 0.3;
+  double min_fitness_occluded = 0.2;
   /// Two hypotheses whose refined poses differ by more than this rotation (rad) are "distinct";
   /// the best-scoring distinct rival is reported (flip diagnostics: a rival whose score is close
   /// to the best's means the pose could be flipped).
@@ -256,6 +273,11 @@ struct RegistrationResult {
   double fitness = 0.0;        ///< Of the best hypothesis.
   double inlier_rmse_m = 0.0;  ///< Of the best hypothesis.
   double color_ncc = 0.0;      ///< Of the best hypothesis.
+  /// The best hypothesis against the whole live depth image (see occlusion_aware_fitness):
+  /// the share of the compared demo points that agree, and the share of demo points compared
+  /// (not hidden, not off the image, live depth valid). 0 when occlusion_aware_fitness is off.
+  double depth_agreement = 0.0;
+  double visible_fraction = 0.0;
   int hypotheses_tried = 0;    ///< Initial poses given to ICP (global x yaw turns + sweep).
   int best_hypothesis = -1;    ///< Index into hypotheses.
   /// The best-scoring hypothesis whose pose differs from the chosen one by more than

@@ -5,6 +5,7 @@
 // planning::CollisionModel, goal configurations from kinematics::IkSolver, then shortcutting and
 // time parametrisation with our TOTG. Expected failures are statuses, never exceptions.
 
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -64,11 +65,12 @@ class MotionPlanner {
                                                const PlannerOptions& options) const;
 
   /// Plans `arm` to an EE pose X_RE_goal: IK (seeded from q_start, then restarts) for
-  /// collision-free goal configurations, the nearest first.
-  [[nodiscard]] PlanResult PlanToPose(robot::Arm arm, const robot::ArmJoints& q_start,
-                                      const geometry::Pose& X_RE_goal,
-                                      const robot::ArmJoints& q_other,
-                                      const PlannerOptions& options) const;
+  /// collision-free goal configurations, the nearest first. A goal_filter, if given, must also
+  /// accept a goal configuration (e.g. what the arm does next is feasible from it).
+  [[nodiscard]] PlanResult PlanToPose(
+      robot::Arm arm, const robot::ArmJoints& q_start, const geometry::Pose& X_RE_goal,
+      const robot::ArmJoints& q_other, const PlannerOptions& options,
+      const std::function<bool(const robot::ArmJoints&)>& goal_filter = {}) const;
 
   /// True if the straight joint-space segment from a to b is collision-free at the given
   /// resolution (rad).

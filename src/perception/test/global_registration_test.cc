@@ -238,6 +238,45 @@ TEST_F(GlobalRegistrationTest, CandidatesAreRankedByThePrintMoreThanByTheOverlap
   EXPECT_EQ(chosen, -1);
 }
 
+// The task box half hidden behind a tall box standing between it and the camera: few of the
+// demo points find a live point of the mask, so fitness falls below min_fitness in the right
+// pose. Compared with the whole live depth image, the demo points in view agree with it (the
+// hidden ones are behind the occluder and not counted), and the occlusion-aware gate accepts
+// the right pose; with fitness alone it is refused.
+TEST_F(GlobalRegistrationTest, OcclusionAwareFitnessAcceptsAHalfHiddenObject) {
+  const SynthBox task = TaskBox(0.0, 0.0, 0.3 + 0.3);
+  const Eigen::Vector3d eye = ObliqueView().translation();
+  // On the line of sight, 40 % of the way to the camera, shifted sideways to hide about half.
+  const Eigen::Vector3d towards = 0.4 * Eigen::Vector3d(eye.x(), eye.y(), 0.0);
+  SynthBox occluder = TaskBox(towards.x(), towards.y() + 0.015, 0.0);
+  occluder.half = Eigen::Vector3d(0.02, 0.04, 0.12);
+  occluder.X_WB = Pose(Eigen::Matrix3d::Identity(),
+                       Eigen::Vector3d(towards.x(), towards.y() + 0.015, occluder.half.z()));
+  occluder.texture = 9;
+  const View live = RenderView({task, occluder}, 0, 43);
+  const View unhidden = RenderBox(task, 43);
+  const double shown = static_cast<double>(cv::countNonZero(live.mask)) /
+                       static_cast<double>(cv::countNonZero(unhidden.mask));
+  const GlobalRegistration reg(demo_.frame, demo_.mask);
+  const RegistrationResult r = reg.Register(live.frame, live.mask);
+  GlobalRegistrationOptions fitness_alone;
+  fitness_alone.occlusion_aware_fitness = false;
+  const GlobalRegistration plain(demo_.frame, demo_.mask, fitness_alone);
+  const RegistrationResult r_plain = plain.Register(live.frame, live.mask);
+  std::printf("box %.0f %% in view: fitness %.3f, depth agreement %.3f of %.3f compared: %s; "
+              "fitness alone: %s\n",
+              100.0 * shown, r.fitness, r.depth_agreement, r.visible_fraction, ToString(r.status),
+              ToString(r_plain.status));
+  ASSERT_LT(shown, 0.6) << "the occluder must hide a large part for this test";
+  ASSERT_LT(r.fitness, reg.options().min_fitness) << "fitness alone must refuse for this test";
+  EXPECT_EQ(r_plain.status, RegistrationStatus::kLowFitness) << r_plain.message;
+  ASSERT_TRUE(r.ok()) << r.message << "\n" << Dump(r, Pose());
+  EXPECT_GE(r.depth_agreement, reg.options().min_depth_agreement);
+  const ObjectError e = ErrorAtObject(r.dX_CgO, demo_, live);
+  EXPECT_LT(e.translation_m, kTranslationTolerance);
+  EXPECT_LT(e.rotation_rad, kRotationTolerance);
+}
+
 TEST_F(GlobalRegistrationTest, SweepsSlideAlongAMaskHoldingATouchingObject) {
   // The task box and a box of the same shape with other colours and print, touching it end to
   // end, segmented as one cluster (split_blocks' joined pair). The sweeps (FGR off; at

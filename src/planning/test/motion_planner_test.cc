@@ -98,6 +98,40 @@ TEST_F(MotionPlannerTest, ToPoseReachesThePose) {
   ExpectCollisionFree(plan, Arm::kLeft, Home(Arm::kRight));
 }
 
+// The caller's goal filter: the plan ends on an accepted goal configuration (here: another
+// one than the nearest, which the filter refuses), and a filter that accepts none is a
+// kNoIkSolution naming it.
+TEST_F(MotionPlannerTest, ToPoseEndsOnAGoalTheFilterAccepts) {
+  const kinematics::ArmModel& arm = model_.arm_model(Arm::kLeft);
+  const Pose X_home = arm.TcpPose(Home(Arm::kLeft));
+  const Pose X_goal(X_home.rotation(), X_home.translation() + Eigen::Vector3d(0.05, 0.05, -0.1));
+  MotionPlanner planner(&model_);
+  const PlannerOptions options;
+  const PlanResult nearest =
+      planner.PlanToPose(Arm::kLeft, Home(Arm::kLeft), X_goal, Home(Arm::kRight), options);
+  ASSERT_TRUE(nearest.ok()) << nearest.message;
+  const ArmJoints q_nearest = nearest.trajectory->position(nearest.trajectory->duration());
+  int calls = 0;
+  auto not_nearest = [&](const ArmJoints& q) {
+    ++calls;
+    return (q - q_nearest).cwiseAbs().maxCoeff() > 0.2;
+  };
+  const PlanResult other = planner.PlanToPose(Arm::kLeft, Home(Arm::kLeft), X_goal,
+                                              Home(Arm::kRight), options, not_nearest);
+  EXPECT_GE(calls, 1);
+  ASSERT_TRUE(other.ok()) << ToString(other.status) << ": " << other.message;
+  const ArmJoints q_end = other.trajectory->position(other.trajectory->duration());
+  EXPECT_GT((q_end - q_nearest).cwiseAbs().maxCoeff(), 0.2);
+  EXPECT_LT(geometry::TranslationDistance(arm.TcpPose(q_end), X_goal), 1e-4);
+  ExpectCollisionFree(other, Arm::kLeft, Home(Arm::kRight));
+
+  const PlanResult none = planner.PlanToPose(Arm::kLeft, Home(Arm::kLeft), X_goal,
+                                             Home(Arm::kRight), options,
+                                             [](const ArmJoints&) { return false; });
+  EXPECT_EQ(none.status, PlanStatus::kNoIkSolution);
+  EXPECT_NE(none.message.find("filter"), std::string::npos) << none.message;
+}
+
 TEST_F(MotionPlannerTest, UnreachablePoseHasNoIk) {
   MotionPlanner planner(&model_);
   const Pose far = Pose::FromTranslation(Eigen::Vector3d(2.0, 0.0, 0.3));
