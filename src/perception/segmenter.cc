@@ -488,6 +488,10 @@ void ClusterSegmenterOptions::Validate() const {
   Require(min_score_margin >= 0.0 && min_score_margin <= 1.0, "min_score_margin",
           "must be in [0, 1], got " + num(min_score_margin));
   Require(max_alternatives >= 0, "max_alternatives", "must be >= 0, got " + num(max_alternatives));
+  Require(color_rescue_min_similarity >= 0.0 && color_rescue_min_similarity <= 1.0,
+          "color_rescue_min_similarity", "must be in [0, 1], got " + num(color_rescue_min_similarity));
+  Require(max_color_rescues >= 0, "max_color_rescues",
+          "must be >= 0, got " + num(max_color_rescues));
   Require(mask_depth_tolerance_m > 0.0, "mask_depth_tolerance_m",
           "must be > 0, got " + num(mask_depth_tolerance_m));
   Require(mask_min_height_m >= 0.0, "mask_min_height_m",
@@ -730,21 +734,46 @@ SegmentationResult ClusterSegmenter::Segment(const camera::RgbdFrame& live) {
     return r.candidates[static_cast<std::size_t>(a)].score >
            r.candidates[static_cast<std::size_t>(b)].score;
   });
-  std::vector<int> families_taken;
-  for (int i : order) {
-    if (static_cast<int>(r.alternatives.size()) >= o.max_alternatives) break;
-    if (std::find(families_taken.begin(), families_taken.end(), family(i)) !=
-        families_taken.end()) {
-      continue;
-    }
+  std::vector<int> families_taken = {family(best)};
+  auto add_alternative = [&](int i, bool rescue) {
     families_taken.push_back(family(i));
     SegmentationAlternative alt;
     alt.candidate = i;
     alt.score = r.candidates[static_cast<std::size_t>(i)].score;
+    alt.color_rescue = rescue;
     const Plane& plane = cluster_planes[static_cast<std::size_t>(i)];
     alt.support_plane_C << plane.normal, plane.offset;
     alt.mask = ClusterMask(live, cluster_clouds[static_cast<std::size_t>(i)], plane, o);
     r.alternatives.push_back(std::move(alt));
+  };
+  auto taken = [&](int i) {
+    return std::find(families_taken.begin(), families_taken.end(), family(i)) !=
+           families_taken.end();
+  };
+  for (int i : order) {
+    if (static_cast<int>(r.alternatives.size()) >= o.max_alternatives) break;
+    if (!taken(i)) add_alternative(i, false);
+  }
+  // Colour rescues: outside the gates, but printed like the demo object.
+  if (o.color_rescue_min_similarity > 0.0 && o.max_color_rescues > 0) {
+    std::vector<int> rescues;
+    for (int i = 0; i < static_cast<int>(r.candidates.size()); ++i) {
+      const ClusterCandidate& c = r.candidates[static_cast<std::size_t>(i)];
+      if (!c.passed_gates && c.color_similarity >= o.color_rescue_min_similarity) {
+        rescues.push_back(i);
+      }
+    }
+    std::stable_sort(rescues.begin(), rescues.end(), [&r](int a, int b) {
+      return r.candidates[static_cast<std::size_t>(a)].color_similarity >
+             r.candidates[static_cast<std::size_t>(b)].color_similarity;
+    });
+    int added = 0;
+    for (int i : rescues) {
+      if (added >= o.max_color_rescues) break;
+      if (taken(i)) continue;
+      add_alternative(i, true);
+      ++added;
+    }
   }
   r.timings.mask_ms = mask_watch.ElapsedMs();
   if (r.score - r.runner_up_score < o.min_score_margin) {

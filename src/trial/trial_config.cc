@@ -489,6 +489,8 @@ void Visit(Fields& f, perception::ClusterSegmenterOptions& o) {
   f.Flag("split_by_color", o.split_by_color);
   f.Number("color_split_min_weight", o.color_split_min_weight, OpenClosed(0.0, 1.0));
   f.Integer("max_alternatives", o.max_alternatives, Ge(0));
+  f.Number("color_rescue_min_similarity", o.color_rescue_min_similarity, Closed(0.0, 1.0));
+  f.Integer("max_color_rescues", o.max_color_rescues, Ge(0));
 }
 
 void Visit(Fields& f, perception::GlobalRegistrationOptions& o) {

@@ -77,6 +77,8 @@ struct SegmentationAlternative {
   double score = 0.0;
   cv::Mat mask;  ///< CV_8UC1 of the frame's size, 255 on the candidate.
   Eigen::Vector4d support_plane_C = Eigen::Vector4d::Zero();  ///< As support_plane_C below.
+  /// Outside the size or score gate, carried for its colour (see color_rescue_min_similarity).
+  bool color_rescue = false;
 };
 
 struct SegmentationResult {
@@ -99,7 +101,8 @@ struct SegmentationResult {
   Eigen::Vector4d support_plane_C = Eigen::Vector4d::Zero();
   /// With status kOk or kAmbiguous: the next candidates that passed every gate and min_score,
   /// best first, one per cluster (a cluster and the parts split from it hold the same points;
-  /// the best's own cluster is left out), at most ClusterSegmenterOptions::max_alternatives.
+  /// the best's own cluster is left out), at most ClusterSegmenterOptions::max_alternatives;
+  /// then up to max_color_rescues candidates outside the gates whose colours match the demo's.
   std::vector<SegmentationAlternative> alternatives;
   SegmentationTimings timings;
   bool ok() const { return status == SegmentationStatus::kOk; }
@@ -242,6 +245,15 @@ struct ClusterSegmenterOptions {
   /// the simulated 4dof+ / 6dof+ scenes the task object was at most the 2nd best (a look-alike
   /// distractor first); 3 leaves room. 0 disables.
   int max_alternatives = 3;
+  /// Colour rescue: a candidate outside the size or score gate whose colour similarity to the
+  /// demo object reaches this is also carried as an alternative (after the gated ones, the
+  /// most similar first, one per cluster, at most max_color_rescues), so that registration can
+  /// check it. The task object partly hidden, tilted on its support or merged with it leaves
+  /// the size gate while its print still matches: on the 4dof+ / 6dof+ bench scenes where the
+  /// task object was no candidate, its cluster had colour similarity 0.84-0.98 and the
+  /// distractors and supports at most 0.78 (`odil bench stage1`). 0 disables the rescue.
+  double color_rescue_min_similarity = 0.8;
+  int max_color_rescues = 2;
 
   // --- Mask ---
   /// A full-resolution pixel joins the mask if a nearby cluster point (within one lift cell)

@@ -98,6 +98,36 @@ TEST_F(ClusterSegmenterTest, PicksTheTaskObjectAmongDistractors) {
   EXPECT_GT(r.timings.total_ms, 0.0);
 }
 
+// A cluster outside the size gate whose colours match the demo object's (the task object
+// merged with its support, or half hidden) is carried as a colour-rescue alternative after the
+// gated candidates, for registration to check; without the rescue it is dropped.
+TEST_F(ClusterSegmenterTest, ColourRescueCarriesAMatchingClusterOutsideTheSizeGate) {
+  SynthScene live = BaseScene();
+  live.boxes = {ColoredBox(cv::Vec3b(170, 70, 60), kTaskHalf, 0.1, 0.12, 0.3),  // look-alike
+                ColoredBox(kTaskColor, kTaskHalf * 2.5, -0.12, -0.15, 0.5)};     // too big
+  cv::Mat labels;
+  const camera::RgbdFrame frame = Render(live, &labels, 4);
+  ClusterSegmenter seg(demo_frame_, demo_mask_);
+  const SegmentationResult r = seg.Segment(frame);
+  ASSERT_TRUE(r.ok()) << r.message;
+  EXPECT_GT(IoU(r.mask, LabelMask(labels, 0)), kMinIoU) << "the look-alike is the best";
+  ASSERT_EQ(r.alternatives.size(), 1u);
+  const SegmentationAlternative& rescue = r.alternatives.front();
+  EXPECT_TRUE(rescue.color_rescue);
+  const ClusterCandidate& c = r.candidates[static_cast<std::size_t>(rescue.candidate)];
+  EXPECT_EQ(c.rejected_by, "size");
+  EXPECT_GE(c.color_similarity, seg.options().color_rescue_min_similarity);
+  EXPECT_GT(IoU(rescue.mask, LabelMask(labels, 1)), kMinIoU);
+  std::printf("colour rescue: best (look-alike) score %.3f; rescued cluster colour %.3f\n",
+              r.score, c.color_similarity);
+
+  ClusterSegmenterOptions no_rescue;
+  no_rescue.color_rescue_min_similarity = 0.0;
+  const SegmentationResult without = ClusterSegmenter(demo_frame_, demo_mask_, no_rescue).Segment(frame);
+  ASSERT_TRUE(without.ok()) << without.message;
+  EXPECT_TRUE(without.alternatives.empty());
+}
+
 TEST_F(ClusterSegmenterTest, AmbiguousWhenTwoCopiesAreVisible) {
   SynthScene live = BaseScene();
   live.boxes = {ColoredBox(kTaskColor, kTaskHalf, 0.1, 0.12, 0.3),
