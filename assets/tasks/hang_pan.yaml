@@ -93,6 +93,14 @@ randomization:
   objects: [pan]
   yaw_deg: 60
   offset: [0.06, 0.06]
+  # 6dof+: the support carries the disc (12 cm, a 2 cm rim) and leaves the handle in the air (the
+  # pan's weight is 74 % disc; its centre of mass is 3 cm from the disc's centre, inside its
+  # feet); a support under the whole pan reached the place where the right arm sets it down,
+  # 12 cm away. That place (the disc's, with a 2.5 cm margin) stays free: a support that would
+  # reach into it is moved away with the pan.
+  support_top: {center: [0, 0], size: [0.16, 0.16]}
+  support_keep_clear:
+    - {xy: [0.40, -0.08], radius: 0.085}
 success:
   hold_s: 1.0
   all:

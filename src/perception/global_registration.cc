@@ -856,6 +856,24 @@ RegistrationResult GlobalRegistration::Register(const camera::RgbdFrame& live,
   return r;
 }
 
+std::vector<CandidateRegistration> RegisterEachCandidate(const GlobalRegistration& registration,
+                                                         const camera::RgbdFrame& live,
+                                                         const SegmentationResult& segmentation) {
+  std::vector<CandidateRegistration> out;
+  if (segmentation.mask.empty()) return out;
+  out.push_back({-1, segmentation.score, registration.Register(live, segmentation.mask)});
+  for (std::size_t k = 0; k < segmentation.alternatives.size(); ++k) {
+    const SegmentationAlternative& alt = segmentation.alternatives[k];
+    out.push_back({static_cast<int>(k), alt.score, registration.Register(live, alt.mask)});
+  }
+  return out;
+}
+
+double CandidateSelectionScore(const GlobalRegistrationOptions& o, const RegistrationResult& r) {
+  // Between masks (objects), the print decides more than the overlap (candidate_color_weight).
+  return r.fitness + (o.select_by_color ? o.candidate_color_weight * r.color_ncc : 0.0);
+}
+
 RegistrationResult RegisterCandidates(const GlobalRegistration& registration,
                                       const camera::RgbdFrame& live,
                                       const SegmentationResult& segmentation, int* chosen) {
@@ -867,33 +885,30 @@ RegistrationResult RegisterCandidates(const GlobalRegistration& registration,
     return r;
   }
   const GlobalRegistrationOptions& o = registration.options();
-  // Between masks (objects), the print decides more than the overlap (candidate_color_weight).
-  auto selection = [&o](const RegistrationResult& r) {
-    return r.fitness + (o.select_by_color ? o.candidate_color_weight * r.color_ncc : 0.0);
-  };
-  RegistrationResult first = registration.Register(live, segmentation.mask);
-  RegistrationResult best;
-  bool have_best = false;
-  if (first.ok()) {
-    best = first;
-    have_best = true;
-  }
+  std::vector<CandidateRegistration> all = RegisterEachCandidate(registration, live, segmentation);
+  int best = -1;
   std::string refused;
-  for (std::size_t k = 0; k < segmentation.alternatives.size(); ++k) {
-    const SegmentationAlternative& alt = segmentation.alternatives[k];
-    RegistrationResult r = registration.Register(live, alt.mask);
-    if (!r.ok()) {
-      refused += "; candidate " + std::to_string(alt.candidate) + " (score " + Num(alt.score) +
-                 "): " + r.message;
+  for (int i = 0; i < static_cast<int>(all.size()); ++i) {
+    const CandidateRegistration& c = all[static_cast<std::size_t>(i)];
+    if (!c.result.ok()) {
+      if (c.alternative >= 0) {
+        const SegmentationAlternative& alt =
+            segmentation.alternatives[static_cast<std::size_t>(c.alternative)];
+        refused += "; candidate " + std::to_string(alt.candidate) + " (score " +
+                   Num(alt.score) + "): " + c.result.message;
+      }
       continue;
     }
-    if (!have_best || selection(r) > selection(best)) {
-      best = std::move(r);
-      have_best = true;
-      if (chosen != nullptr) *chosen = static_cast<int>(k);
+    if (best < 0 || CandidateSelectionScore(o, c.result) >
+                        CandidateSelectionScore(o, all[static_cast<std::size_t>(best)].result)) {
+      best = i;
     }
   }
-  if (have_best) return best;
+  if (best >= 0) {
+    if (chosen != nullptr) *chosen = all[static_cast<std::size_t>(best)].alternative;
+    return std::move(all[static_cast<std::size_t>(best)].result);
+  }
+  RegistrationResult first = std::move(all.front().result);
   if (!refused.empty()) first.message += " (the other candidates: " + refused.substr(2) + ")";
   return first;
 }

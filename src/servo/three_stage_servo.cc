@@ -60,6 +60,16 @@ void ThreeStageServoOptions::Validate() const {
   Require(prior_reached_m > 0.0 && prior_reached_rad > 0.0,
           "prior_reached_m / prior_reached_rad must be > 0");
   Require(stage1_settle_steps >= 0, "stage1_settle_steps must be >= 0");
+  Require(stage1_stall_s >= 0.0 && stage1_progress_m > 0.0,
+          "stage1_stall_s must be >= 0 and stage1_progress_m > 0");
+  Require(rejected_prior_radius_m >= 0.0 && rejected_prior_rad >= 0.0,
+          "rejected_prior_radius_m / rejected_prior_rad must be >= 0");
+  Require(tentative_after_refusals >= 0, "tentative_after_refusals must be >= 0");
+  Require(tentative_min_fitness >= 0.0 && tentative_min_fitness <= 1.0,
+          "tentative_min_fitness must be in [0, 1]");
+  Require(tentative_min_color_ncc >= -1.0 && tentative_min_color_ncc <= 1.0,
+          "tentative_min_color_ncc must be in [-1, 1]");
+  Require(tentative_color_weight >= 0.0, "tentative_color_weight must be >= 0");
   Require(stage2_min_inliers >= 3, "stage2_min_inliers must be >= 3");
   Require(stability_window >= 2, "stability_window must be >= 2");
   Require(stage2_max_spread_m > 0.0 && stage2_max_spread_rad > 0.0,
@@ -165,7 +175,9 @@ StepRecord ThreeStageServo::Step(const StepInputs& in) {
 void ThreeStageServo::Stage1(const StepInputs& in, const Pose& X_RE, StepRecord* record) {
   if (!X_RBt_prior_) {
     if (in.global == nullptr) return;  // Wait for a global frame.
-    X_RBt_prior_ = GlobalPrior(in, record);
+    const bool allow_tentative = options_.tentative_after_refusals > 0 &&
+                                 global_failures_ >= options_.tentative_after_refusals;
+    X_RBt_prior_ = GlobalPrior(in, record, allow_tentative);
     if (!X_RBt_prior_) {
       if (++global_failures_ >= options_.max_global_failures) {
         Fail("global camera: the task object was not found in " +
@@ -176,8 +188,10 @@ void ThreeStageServo::Stage1(const StepInputs& in, const Pose& X_RE, StepRecord*
     }
     global_failures_ = 0;
     steps_at_prior_ = 0;
+    stage1_best_error_m_ = std::numeric_limits<double>::infinity();
+    stage1_best_t_s_ = in.t_s;
     wrist_window_.clear();
-    record->event = "stage 1: prior from the global camera";
+    if (!prior_tentative_) record->event = "stage 1: prior from the global camera";
   }
   record->X_RBt_estimate = *X_RBt_prior_;
 
@@ -215,27 +229,58 @@ void ThreeStageServo::Stage1(const StepInputs& in, const Pose& X_RE, StepRecord*
   const Pose& X_RBt = *X_RBt_prior_;
   record->error_translation_m = geometry::TranslationDistance(X_RE, X_RBt);
   record->error_rotation_rad = geometry::RotationDistance(X_RE, X_RBt);
-  if (record->error_translation_m < options_.prior_reached_m &&
-      record->error_rotation_rad < options_.prior_reached_rad) {
-    if (++steps_at_prior_ > options_.stage1_settle_steps) {
-      // At the prior and still no stable wrist view: the prior is wrong or the object is out of
-      // the wrist camera's view. Re-run stage 1 (Section IV-B) from a fresh global frame.
-      if (stage1_reruns_ >= options_.max_stage1_reruns) {
-        Fail("wrist camera: the task object is not visible at the global prior after " +
-                 std::to_string(stage1_reruns_ + 1) + " runs of stage 1",
-             record);
-        return;
-      }
-      ++stage1_reruns_;
-      EnterStage1("wrist camera does not see the object at the prior: re-running stage 1",
-                  record);
+  // Progress in one number: 1 rad of rotation counts as 10 cm (the wrist camera's distance
+  // to the object), so that a slow turn at a reached position is progress too.
+  constexpr double kMetresPerRad = 0.1;
+  const double error_m =
+      record->error_translation_m + kMetresPerRad * record->error_rotation_rad;
+  if (error_m <= stage1_best_error_m_ - options_.stage1_progress_m) {
+    stage1_best_error_m_ = error_m;
+    stage1_best_t_s_ = in.t_s;
+  }
+  const bool at_prior = record->error_translation_m < options_.prior_reached_m &&
+                        record->error_rotation_rad < options_.prior_reached_rad;
+  // Within 2 progress steps of the prior the wrist camera already has the object in view.
+  const bool stalled = !at_prior && options_.stage1_stall_s > 0.0 &&
+                       error_m > 2.0 * options_.stage1_progress_m &&
+                       in.t_s - stage1_best_t_s_ > options_.stage1_stall_s;
+  if (stalled || (at_prior && ++steps_at_prior_ > options_.stage1_settle_steps)) {
+    // At the prior and still no stable wrist view: the prior is wrong or the object is out of
+    // the wrist camera's view. Re-run stage 1 (Section IV-B) from a fresh global frame. A prior
+    // the TCP cannot get to is given up the same way.
+    rejected_priors_.push_back(X_RBt);
+    const std::string what = stalled ? Format("the TCP made no progress towards the prior "
+                                              "for %.1f s (%.0f mm from it)",
+                                              options_.stage1_stall_s,
+                                              1e3 * record->error_translation_m)
+                                     : std::string("the wrist camera does not see the object "
+                                                   "at the prior");
+    if (stage1_reruns_ >= options_.max_stage1_reruns) {
+      Fail("wrist camera: the task object was not found from the global prior after " +
+               std::to_string(stage1_reruns_ + 1) + " runs of stage 1 (the last prior " +
+               (prior_tentative_ ? "tentative" : "accepted by the gates") + ": " + what + ")",
+           record);
       return;
     }
+    ++stage1_reruns_;
+    EnterStage1(what + ": re-running stage 1", record);
+    return;
   }
   Command(in.joint_state.q(views_.servo_arm), PoseLaw(X_RE, X_RBt), record);
 }
 
-std::optional<Pose> ThreeStageServo::GlobalPrior(const StepInputs& in, StepRecord* record) {
+bool ThreeStageServo::NearRejectedPrior(const Pose& X_RBt) const {
+  for (const Pose& X_RBr : rejected_priors_) {
+    if (geometry::TranslationDistance(X_RBt, X_RBr) <= options_.rejected_prior_radius_m &&
+        geometry::RotationDistance(X_RBt, X_RBr) <= options_.rejected_prior_rad) {
+      return true;
+    }
+  }
+  return false;
+}
+
+std::optional<Pose> ThreeStageServo::GlobalPrior(const StepInputs& in, StepRecord* record,
+                                                 bool allow_tentative) {
   const auto start = std::chrono::steady_clock::now();
   record->used_global = true;
   last_global_check_t_s_ = in.t_s;
@@ -247,16 +292,89 @@ std::optional<Pose> ThreeStageServo::GlobalPrior(const StepInputs& in, StepRecor
   }
   // The best candidate and the segmenter's alternatives, verified by registration (a look-alike
   // distractor can outscore the task object in the segmenter; docs/stage1.md).
-  const perception::RegistrationResult registration =
-      perception::RegisterCandidates(*registration_, *in.global, segmentation);
+  const std::vector<perception::CandidateRegistration> all =
+      perception::RegisterEachCandidate(*registration_, *in.global, segmentation);
   record->global_ms = WallMs(start);
-  if (!registration.ok()) {
-    record->event = "global registration refused: " + registration.message;
-    return std::nullopt;
-  }
+  const perception::GlobalRegistrationOptions& ro = registration_->options();
   // Eq. (2), then the 4-DoF constraint: a yawed object moves the bottleneck by a yaw.
-  return ConstrainToFourDof(
-      perception::BottleneckPriorFromGlobal(in.X_RCg, registration.dX_CgO, views_.X_RB));
+  auto prior_of = [&](const perception::RegistrationResult& r) {
+    return ConstrainToFourDof(
+        perception::BottleneckPriorFromGlobal(in.X_RCg, r.dX_CgO, views_.X_RB));
+  };
+  // The accepted result with the best selection score whose prior was not rejected before.
+  std::optional<Pose> best_prior;
+  double best_score = -std::numeric_limits<double>::infinity();
+  int skipped = 0;
+  for (const perception::CandidateRegistration& c : all) {
+    if (!c.result.ok()) continue;
+    const Pose X_RBt = prior_of(c.result);
+    if (NearRejectedPrior(X_RBt)) {
+      ++skipped;
+      continue;
+    }
+    const double score = perception::CandidateSelectionScore(ro, c.result);
+    if (score > best_score) {
+      best_score = score;
+      best_prior = X_RBt;
+    }
+  }
+  if (best_prior) {
+    prior_tentative_ = false;
+    return best_prior;
+  }
+  // Every candidate refused by the gates (or already rejected by the wrist camera): the best
+  // refused pose may still be right (a tilted or half-hidden object, a print seen at a grazing
+  // angle lowers fitness and NCC); the wrist camera decides (Section IV-B's re-run of stage 1).
+  std::string why;
+  for (const perception::CandidateRegistration& c : all) {
+    if (c.result.ok()) continue;
+    why += why.empty() ? "" : "; ";
+    if (c.alternative >= 0) {
+      why += "candidate " +
+             std::to_string(
+                 segmentation.alternatives[static_cast<std::size_t>(c.alternative)].candidate) +
+             ": ";
+    }
+    why += c.result.message;
+  }
+  if (skipped > 0) {
+    why += (why.empty() ? "" : "; ") + std::to_string(skipped) +
+           " accepted prior(s) already rejected by the wrist camera";
+  }
+  if (allow_tentative) {
+    const perception::CandidateRegistration* pick = nullptr;
+    std::optional<Pose> pick_prior;
+    double pick_rank = -std::numeric_limits<double>::infinity();
+    for (const perception::CandidateRegistration& c : all) {
+      const perception::RegistrationResult& r = c.result;
+      const bool has_pose = r.status == perception::RegistrationStatus::kLowFitness ||
+                            r.status == perception::RegistrationStatus::kHighRmse ||
+                            r.status == perception::RegistrationStatus::kColorMismatch;
+      if (!has_pose || r.fitness < options_.tentative_min_fitness ||
+          r.color_ncc < options_.tentative_min_color_ncc ||
+          r.inlier_rmse_m > ro.max_inlier_rmse_m) {
+        continue;
+      }
+      const Pose X_RBt = prior_of(r);
+      if (NearRejectedPrior(X_RBt)) continue;
+      const double rank = r.fitness + options_.tentative_color_weight * r.color_ncc;
+      if (rank > pick_rank) {
+        pick_rank = rank;
+        pick = &c;
+        pick_prior = X_RBt;
+      }
+    }
+    if (pick != nullptr) {
+      prior_tentative_ = true;
+      record->event = Format("stage 1: tentative prior (fitness %.2f, NCC %.2f; refused: ",
+                             pick->result.fitness, pick->result.color_ncc) +
+                      why + "), for the wrist camera to verify";
+      return pick_prior;
+    }
+  }
+  record->event = "global registration refused: " +
+                  (why.empty() ? std::string("no candidate mask") : why);
+  return std::nullopt;
 }
 
 std::optional<perception::WristEstimate> ThreeStageServo::WristEstimate(const StepInputs& in,
@@ -528,7 +646,7 @@ bool ThreeStageServo::CheckObjectMoved(const StepInputs& in, StepRecord* record)
     return false;
   }
   std::string saved_event = record->event;
-  const std::optional<Pose> fresh = GlobalPrior(in, record);
+  const std::optional<Pose> fresh = GlobalPrior(in, record, /*allow_tentative=*/false);
   record->event = saved_event;  // A refused re-check (the arm occludes the object) is normal.
   if (!fresh) return false;
   const bool moved =

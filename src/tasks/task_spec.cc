@@ -374,7 +374,8 @@ TaskSpec ParseTask(const std::string& yaml_text, const std::string& source) {
   }
 
   const YamlNode rnd = root["randomization"];
-  rnd.CheckKeys({"objects", "yaw_deg", "offset", "max_tilt_deg"});
+  rnd.CheckKeys({"objects", "yaw_deg", "offset", "max_tilt_deg", "support_keep_clear",
+                 "support_top"});
   if (rnd.Has("objects")) {
     const YamlNode list = rnd["objects"];
     for (std::size_t i = 0; i < list.size(); ++i) {
@@ -395,6 +396,28 @@ TaskSpec ParseTask(const std::string& yaml_text, const std::string& source) {
     if ((t.randomization.offset_range_m.array() < 0.0).any() ||
         (t.randomization.offset_range_m.array() > 0.5).any()) {
       rnd["offset"].Fail("offset ranges must be within [0, 0.5] m");
+    }
+  }
+  if (rnd.Has("support_top")) {
+    const YamlNode top = rnd["support_top"];
+    top.CheckKeys({"center", "size"});
+    if (top.Has("center")) t.randomization.support_top_center_O = top["center"].AsVector<2>();
+    t.randomization.support_top_size_m = top["size"].AsVector<2>();
+    if (!(t.randomization.support_top_size_m.array() > 0.0).all() ||
+        (t.randomization.support_top_size_m.array() > 1.0).any()) {
+      top["size"].Fail("the support top's size must be in (0, 1] m");
+    }
+  }
+  if (rnd.Has("support_keep_clear")) {
+    const YamlNode list = rnd["support_keep_clear"];
+    if (!list.IsSequence()) list.Fail("must be a list of {xy: [x, y], radius: r} (m, in R)");
+    for (std::size_t i = 0; i < list.size(); ++i) {
+      const YamlNode k = list[i];
+      k.CheckKeys({"xy", "radius"});
+      RandomizationSpec::KeepClear clear;
+      clear.center_R = k["xy"].AsVector<2>();
+      clear.radius_m = Positive(k, "radius", 0.0, 1.0);
+      t.randomization.support_keep_clear.push_back(clear);
     }
   }
 

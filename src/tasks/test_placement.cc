@@ -4,9 +4,12 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <iomanip>
 #include <iterator>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
+#include <vector>
 
 #include "odil/robot/description.h"
 #include "odil/sim/scene.h"
@@ -154,6 +157,25 @@ struct SupportTop {
   Eigen::Vector2d center_O = Eigen::Vector2d::Zero();
   Eigen::Vector2d size_m = Eigen::Vector2d::Zero();
 };
+
+// Distance from a point to a convex polygon (corners in order), 0 inside it.
+double DistanceToConvexPolygon(const Eigen::Vector2d& q, const std::vector<Eigen::Vector2d>& poly) {
+  const std::size_t n = poly.size();
+  bool inside = true;
+  double sign = 0.0;
+  double d = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Vector2d& a = poly[i];
+    const Eigen::Vector2d& b = poly[(i + 1) % n];
+    const Eigen::Vector2d ab = b - a;
+    const double cross = ab.x() * (q - a).y() - ab.y() * (q - a).x();
+    if (sign == 0.0) sign = cross;
+    if (cross * sign < 0.0) inside = false;
+    const double t = std::clamp((q - a).dot(ab) / std::max(ab.squaredNorm(), 1e-18), 0.0, 1.0);
+    d = std::min(d, (a + t * ab - q).norm());
+  }
+  return inside ? 0.0 : d;
+}
 
 SupportTop SupportTopFor(const sim::ObjectDescription& object, const ClutterOptions& clutter) {
   // The top must carry the object at any yaw it has relative to it; it turns with the object,
@@ -499,7 +521,11 @@ TestPlacement SampleTestPlacement(const TaskSpec& task, Condition condition, std
   // 6dof+: the objects lie on a support whose top face passes through the pivot; it is raised
   // until the top face's lowest corner is at the table, so that nothing dips into the table.
   const Eigen::Matrix3d R_support = R_tilt * R_yaw * pivot_object.X_RO.rotation().toRotationMatrix();
-  const SupportTop support_top = SupportTopFor(pivot_object.object, clutter);
+  SupportTop support_top = SupportTopFor(pivot_object.object, clutter);
+  if ((task.randomization.support_top_size_m.array() > 0.0).all()) {
+    support_top.center_O = task.randomization.support_top_center_O;
+    support_top.size_m = task.randomization.support_top_size_m;
+  }
   const Eigen::Vector2d support_half = 0.5 * support_top.size_m;
   const Eigen::Vector3d support_center_S(support_top.center_O.x(), support_top.center_O.y(), 0.0);
   double lift_m = 0.0;
@@ -512,12 +538,69 @@ TestPlacement SampleTestPlacement(const TaskSpec& task, Condition condition, std
         lift_m = std::max(lift_m, -corner.z());
       }
     }
+    // A part of the object beyond a small top (RandomizationSpec::support_top) must clear the
+    // table too.
+    const bool own_top = (task.randomization.support_top_size_m.array() > 0.0).all();
+    for (const GeomBox& b : own_top ? ObjectBoxes(pivot_object.object) : std::vector<GeomBox>{}) {
+      for (double sx : {-1.0, 1.0}) {
+        for (double sy : {-1.0, 1.0}) {
+          for (double sz : {-1.0, 1.0}) {
+            const Eigen::Vector3d corner =
+                R_support * (b.center_O + Eigen::Vector3d(sx, sy, sz).cwiseProduct(b.half));
+            lift_m = std::max(lift_m, -corner.z());
+          }
+        }
+      }
+    }
   }
   // The moved objects turn together about the vertical through the task object's origin (and
   // tilt about its origin), then shift in the table plane (and up onto the support).
-  const Pose X_R_motion =
-      Pose::FromTranslation(p_R_pivot + Eigen::Vector3d(p.offset_m.x(), p.offset_m.y(), lift_m)) *
-      Pose(R_tilt * R_yaw, Eigen::Vector3d::Zero()) * Pose::FromTranslation(-p_R_pivot);
+  auto motion_for = [&](const Eigen::Vector2d& offset_m) {
+    return Pose::FromTranslation(p_R_pivot + Eigen::Vector3d(offset_m.x(), offset_m.y(), lift_m)) *
+           Pose(R_tilt * R_yaw, Eigen::Vector3d::Zero()) * Pose::FromTranslation(-p_R_pivot);
+  };
+  if (condition == Condition::k6DofPlus && !task.randomization.support_keep_clear.empty()) {
+    // The support's top projected on the table, for the objects moved by `offset_m`.
+    auto top_corners_R = [&](const Eigen::Vector2d& offset_m) {
+      const Pose X_R_top(Eigen::Quaterniond(R_support),
+                         (motion_for(offset_m) * pivot_object.X_RO).translation() +
+                             R_support * support_center_S);
+      std::vector<Eigen::Vector2d> corners;
+      constexpr double kSigns[4][2] = {{-1.0, -1.0}, {1.0, -1.0}, {1.0, 1.0}, {-1.0, 1.0}};
+      for (const auto& [sx, sy] : kSigns) {
+        corners.push_back((X_R_top * Eigen::Vector3d(sx * support_half.x(),
+                                                     sy * support_half.y(), 0.0))
+                              .head<2>());
+      }
+      return corners;
+    };
+    constexpr double kStepM = 0.005;
+    constexpr int kMaxSteps = 80;  // 40 cm
+    const Eigen::Vector2d requested = p.offset_m;
+    int steps = 0;
+    for (; steps < kMaxSteps; ++steps) {
+      const std::vector<Eigen::Vector2d> corners = top_corners_R(p.offset_m);
+      Eigen::Vector2d push = Eigen::Vector2d::Zero();
+      for (const RandomizationSpec::KeepClear& k : task.randomization.support_keep_clear) {
+        if (DistanceToConvexPolygon(k.center_R, corners) >= k.radius_m) continue;
+        Eigen::Vector2d centre = Eigen::Vector2d::Zero();
+        for (const Eigen::Vector2d& c : corners) centre += 0.25 * c;
+        const Eigen::Vector2d away = centre - k.center_R;
+        push += away.norm() > 1e-9 ? away.normalized() : Eigen::Vector2d::UnitX();
+      }
+      if (push.isZero()) break;
+      p.offset_m += kStepM * push.normalized();
+    }
+    if (steps > 0) {
+      std::ostringstream why;
+      why << "6dof+: the support was moved " << std::fixed << std::setprecision(1)
+          << 1e3 * (p.offset_m - requested).norm()
+          << " mm with the objects to leave the task's support_keep_clear table free"
+          << (steps == kMaxSteps ? " (still not clear after 40 cm)" : "") << "; ";
+      p.note += why.str();
+    }
+  }
+  const Pose X_R_motion = motion_for(p.offset_m);
   for (const std::string& name : task.randomization.objects) {
     const auto index = task.scene.FindObject(name);
     if (!index) throw std::invalid_argument("randomized object '" + name + "' not in the scene");

@@ -669,6 +669,14 @@ void Visit(Fields& f, servo::ThreeStageServoOptions& o) {
   f.Number("prior_reached_m", o.prior_reached_m, Gt(0.0), "m");
   f.Number("prior_reached_rad", o.prior_reached_rad, Gt(0.0), "rad");
   f.Integer("stage1_settle_steps", o.stage1_settle_steps, Ge(0), "steps");
+  f.Number("stage1_stall_s", o.stage1_stall_s, Ge(0.0), "s");
+  f.Number("stage1_progress_m", o.stage1_progress_m, Gt(0.0), "m");
+  f.Number("rejected_prior_radius_m", o.rejected_prior_radius_m, Ge(0.0), "m");
+  f.Number("rejected_prior_rad", o.rejected_prior_rad, Ge(0.0), "rad");
+  f.Integer("tentative_after_refusals", o.tentative_after_refusals, Ge(0), "frames");
+  f.Number("tentative_min_fitness", o.tentative_min_fitness, Closed(0.0, 1.0));
+  f.Number("tentative_min_color_ncc", o.tentative_min_color_ncc, Closed(-1.0, 1.0));
+  f.Number("tentative_color_weight", o.tentative_color_weight, Ge(0.0));
   f.Integer("stage2_min_inliers", o.stage2_min_inliers, Ge(3));
   f.Integer("stability_window", o.stability_window, Ge(2), "steps");
   f.Number("stage2_max_spread_m", o.stage2_max_spread_m, Gt(0.0), "m");

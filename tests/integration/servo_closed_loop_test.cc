@@ -9,6 +9,7 @@
 #include <cmath>
 #include <memory>
 #include <optional>
+#include <string>
 
 #include "closed_loop_fixture.h"
 #include "odil/geometry/pose.h"
@@ -102,6 +103,52 @@ TEST_F(ServoClosedLoop, ReinitialisesWhenTheObjectMovesMidRun) {
   ASSERT_TRUE(o.run.converged) << o.run.failure_reason;
   EXPECT_LT(o.error_m, 0.003);
   EXPECT_LT(o.error_rad, 0.5 * M_PI / 180.0);
+}
+
+int CountEvents(const ServoRunResult& run, const std::string& text) {
+  int n = 0;
+  for (const StepRecord& s : run.steps) n += s.event.find(text) != std::string::npos ? 1 : 0;
+  return n;
+}
+
+TEST_F(ServoClosedLoop, ARefusedRegistrationIsTriedAsATentativePriorForTheWristCamera) {
+  // The registration gates are set so that the (right) pose is always refused: without
+  // tentative priors the servo gives up after max_global_failures frames; with them it takes
+  // the refused pose, the wrist camera confirms it, and the servo converges.
+  const Pose X_RO = MovedBox(bottleneck_->X_RO_demo, 0.03, -0.03, 15.0 * M_PI / 180.0);
+  const Pose start(geometry::RotZ(0.0), Eigen::Vector3d(0.0, 0.0, -0.05));
+  ThreeStageServoOptions strict;
+  strict.registration.min_fitness = 0.999;
+  strict.registration.occlusion_aware_fitness = false;
+  strict.tentative_after_refusals = 0;
+  const Outcome refused = MoveAndServo(*world_, *model_, *bottleneck_, X_RO, start, strict);
+  EXPECT_FALSE(refused.run.converged);
+  EXPECT_NE(refused.run.failure_reason.find("global camera"), std::string::npos)
+      << refused.run.failure_reason;
+
+  ThreeStageServoOptions tentative = strict;
+  tentative.tentative_after_refusals = 2;
+  const Outcome o = MoveAndServo(*world_, *model_, *bottleneck_, X_RO, start, tentative);
+  ASSERT_TRUE(o.run.converged) << o.run.failure_reason;
+  EXPECT_EQ(CountEvents(o.run, "tentative prior"), 1);
+  EXPECT_LT(o.error_m, 0.003);
+}
+
+TEST_F(ServoClosedLoop, APriorTheWristCameraDidNotConfirmIsNotTriedAgain) {
+  // The wrist camera can never become stable (an unreachable inlier count): at the prior the
+  // servo re-runs stage 1 once, and the same pose from the global camera is then skipped, so the
+  // servo fails naming that instead of driving to the same prior max_stage1_reruns times.
+  const Pose X_RO = MovedBox(bottleneck_->X_RO_demo, -0.02, 0.03, -10.0 * M_PI / 180.0);
+  ThreeStageServoOptions options;
+  options.stage2_min_inliers = 100000;
+  options.tentative_after_refusals = 0;
+  const Outcome o = MoveAndServo(*world_, *model_, *bottleneck_, X_RO,
+                                 Pose(geometry::RotZ(0.0), Eigen::Vector3d(0.0, 0.0, -0.04)),
+                                 options);
+  EXPECT_FALSE(o.run.converged);
+  EXPECT_EQ(CountEvents(o.run, "re-running stage 1"), 1);
+  EXPECT_NE(o.run.failure_reason.find("already rejected by the wrist camera"), std::string::npos)
+      << o.run.failure_reason;
 }
 
 TEST_F(ServoClosedLoop, FailsWithAReasonWhenTheObjectIsGone) {

@@ -326,6 +326,26 @@ class GlobalRegistration {
   std::unique_ptr<Impl> impl_;
 };
 
+/// One mask's registration in RegisterEachCandidate.
+struct CandidateRegistration {
+  int alternative = -1;  ///< -1: the segmentation's best mask; k: alternatives[k].
+  double segmenter_score = 0.0;
+  RegistrationResult result;
+};
+
+/// Registers the segmentation's best mask, then each of segmentation.alternatives, in that
+/// order, and returns every result (accepted or refused). Empty when the segmentation has no
+/// mask. RegisterCandidates chooses among them; the servo also ranks refused ones as tentative
+/// priors for the wrist camera to verify (ThreeStageServoOptions::tentative_after_refusals).
+[[nodiscard]] std::vector<CandidateRegistration> RegisterEachCandidate(
+    const GlobalRegistration& registration, const camera::RgbdFrame& live,
+    const SegmentationResult& segmentation);
+
+/// The score that compares accepted results of different masks: fitness +
+/// candidate_color_weight · NCC (fitness alone when select_by_color is false).
+[[nodiscard]] double CandidateSelectionScore(const GlobalRegistrationOptions& options,
+                                             const RegistrationResult& result);
+
 /// Stage one with the candidates verified by registration: registers the segmentation's best
 /// mask and each of segmentation.alternatives, and returns the accepted result with the best
 /// selection score (fitness + candidate_color_weight · NCC). A look-alike

@@ -72,15 +72,37 @@ struct ThreeStageServoOptions {
   /// the next frame; after this many refusals in a row the servo fails ("object not visible").
   int max_global_failures = 5;
   /// Stage 1 re-runs (fresh prior) when the wrist camera has not found the object at the prior.
-  int max_stage1_reruns = 2;
+  int max_stage1_reruns = 3;
   /// The prior is "reached" when the TCP is this close to it; if the wrist camera has not found
   /// the object by then (after stage1_settle_steps more), stage 1 is re-run.
   double prior_reached_m = 0.01;
   double prior_reached_rad = 0.05;
   int stage1_settle_steps = 10;
+  /// Stage 1 also gives up on a prior the TCP makes no progress towards: when its distance to
+  /// the prior has not dropped by stage1_progress_m below its smallest value for
+  /// stage1_stall_s (an arm blocked by contact or at a joint limit), the prior is rejected and
+  /// stage 1 re-run as if the wrist camera had not seen the object there. 0 disables.
+  double stage1_stall_s = 4.0;
+  double stage1_progress_m = 0.01;
+  /// Stage 1 proposes, the wrist camera verifies (docs/servo.md, "Tentative priors"). A prior
+  /// the wrist camera did not confirm at the prior is not proposed again: a new one within
+  /// rejected_prior_radius_m and rejected_prior_rad of it is skipped, so that a re-run takes the
+  /// next candidate instead of the same look-alike or flip.
+  double rejected_prior_radius_m = 0.02;
+  double rejected_prior_rad = 0.17;
+  /// After this many refused global frames in a row (every candidate below a gate of
+  /// GlobalRegistrationOptions), the best refused registration with fitness >=
+  /// tentative_min_fitness, NCC >= tentative_min_color_ncc and RMSE within max_inlier_rmse_m
+  /// is taken as a tentative prior, ranked by fitness + tentative_color_weight · NCC; the wrist
+  /// camera confirms it (stage 2) or rejects it (re-run). 0 disables. The gates are set for an
+  /// open-loop prior; a tentative one costs one approach when it is wrong.
+  int tentative_after_refusals = 2;
+  double tentative_min_fitness = 0.25;
+  double tentative_min_color_ncc = 0.0;
+  double tentative_color_weight = 2.0;
   /// Stage 1 -> 2: at least this many wrist inliers in each of the last `stability_window`
   /// estimates, whose bottleneck estimates (Eq. 3) spread by at most these (std about their mean).
-  int stage2_min_inliers = 25;
+  int stage2_min_inliers = 15;
   int stability_window = 4;
   double stage2_max_spread_m = 0.006;
   double stage2_max_spread_rad = 0.035;
@@ -200,8 +222,12 @@ class ThreeStageServo final : public VisualServo {
   void Stage1(const StepInputs& in, const geometry::Pose& X_RE, StepRecord* record);
   void Stage2(const StepInputs& in, const geometry::Pose& X_RE, StepRecord* record);
   void Stage3(const StepInputs& in, const geometry::Pose& X_RE, StepRecord* record);
-  /// Segmentation + registration + Eq. 2; nullopt (and record->event) when refused.
-  std::optional<geometry::Pose> GlobalPrior(const StepInputs& in, StepRecord* record);
+  /// Segmentation + registration + Eq. 2; nullopt (and record->event) when refused. Priors
+  /// near rejected_priors_ are skipped; with allow_tentative, a refused registration may be
+  /// returned as a tentative prior (sets prior_tentative_).
+  std::optional<geometry::Pose> GlobalPrior(const StepInputs& in, StepRecord* record,
+                                            bool allow_tentative);
+  bool NearRejectedPrior(const geometry::Pose& X_RBt) const;
   /// One wrist estimate → Eq. 3 sample; nullopt on failure.
   std::optional<perception::WristEstimate> WristEstimate(const StepInputs& in, StepRecord* record);
   /// The decoupled law towards X_RB_target (4-DoF: target tilt from the demo bottleneck).
@@ -232,6 +258,11 @@ class ThreeStageServo final : public VisualServo {
   std::optional<geometry::Pose> X_RBt_final_;
   int global_failures_ = 0;
   int stage1_reruns_ = 0;
+  double stage1_best_error_m_ = 0.0;  ///< Smallest TCP-prior distance since the prior was set.
+  double stage1_best_t_s_ = 0.0;      ///< When it was last improved by stage1_progress_m.
+  /// Priors the wrist camera did not confirm (ConstrainToFourDof'd), oldest first.
+  std::vector<geometry::Pose> rejected_priors_;
+  bool prior_tentative_ = false;
   double t_start_s_ = -1.0;
   int steps_at_prior_ = 0;
   std::deque<WristSample> wrist_window_;

@@ -130,6 +130,20 @@ struct RandomizationSpec {
   /// 30°). Lower where the objects would not stay on a steeper support (uncover_scissor: the
   /// scissors' friction 0.2 holds up to atan 0.2 = 11.3°).
   double max_tilt_rad = 30.0 * M_PI / 180.0;
+  /// 6dof+: discs of the table (centre in R, radius) that the support must leave free, such as
+  /// where a rearranging arm sets the object down (task file `support_keep_clear`). A support
+  /// that would reach into one is moved away with its objects (TestPlacement::note says by how
+  /// much), as an experimenter would not put it where the task needs the table.
+  struct KeepClear {
+    Eigen::Vector2d center_R = Eigen::Vector2d::Zero();
+    double radius_m = 0.0;
+  };
+  std::vector<KeepClear> support_keep_clear;
+  /// 6dof+: the support's top in the task object's frame (task file `support_top: {center:
+  /// [x, y], size: [sx, sy]}`); size 0 (the default) takes the object's bounding box plus a rim.
+  /// A top smaller than the object leaves a part of it (a pan's handle) in the air.
+  Eigen::Vector2d support_top_center_O = Eigen::Vector2d::Zero();
+  Eigen::Vector2d support_top_size_m = Eigen::Vector2d::Zero();
 };
 
 struct TaskSpec {

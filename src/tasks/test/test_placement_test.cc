@@ -145,7 +145,10 @@ TEST(TestPlacement, SixDofPlusTiltsUpToThirtyDegreesOnASupport) {
 // reaches 174 mm along its y and its disc 60 mm the other way, so the top's centre is 57 mm
 // along the handle, and the top (footprint plus a 2 cm rim) 274 mm long.
 TEST(TestPlacement, SixDofPlusSupportIsCentredOnTheFootprint) {
-  const TaskSpec task = LoadTask("hang_pan");
+  // The default top (the task file's support_top and support_keep_clear left out).
+  TaskSpec task = LoadTask("hang_pan");
+  task.randomization.support_top_size_m.setZero();
+  task.randomization.support_keep_clear.clear();
   for (std::uint64_t seed = 0; seed < 10; ++seed) {
     SCOPED_TRACE("seed " + std::to_string(seed));
     const TestPlacement p = SampleTestPlacement(task, Condition::k6DofPlus, seed);
@@ -156,6 +159,44 @@ TEST(TestPlacement, SixDofPlusSupportIsCentredOnTheFootprint) {
     EXPECT_NEAR(center_O.y(), 0.5 * (0.174 - 0.06), 1e-9);
     EXPECT_NEAR(center_O.z(), 0.0, 1e-9);
   }
+}
+
+// hang_pan's own support top (under the disc) and the place where the right arm sets the pan
+// down, which the support must leave free.
+TEST(TestPlacement, SixDofPlusSupportLeavesTheKeepClearTableFree) {
+  const TaskSpec task = LoadTask("hang_pan");
+  ASSERT_EQ(task.randomization.support_keep_clear.size(), 1u);
+  const RandomizationSpec::KeepClear& clear = task.randomization.support_keep_clear.front();
+  int moved = 0;
+  for (std::uint64_t seed = 1; seed <= 20; ++seed) {
+    SCOPED_TRACE("seed " + std::to_string(seed));
+    const TestPlacement p = SampleTestPlacement(task, Condition::k6DofPlus, seed);
+    const Pose& X_RO = p.X_RO.at("pan");
+    const sim::ObjectInstance& support = p.scene.objects[*p.scene.FindObject(p.support)];
+    const Pose& X_R_top = support.X_RO;
+    EXPECT_NEAR((X_RO.inverse() * X_R_top.translation()).head<2>().norm(), 0.0, 1e-9);
+    // The top's corners on the table, sampled along its edges and inside: none in the disc.
+    double closest_m = 1e9;
+    for (double u = -1.0; u <= 1.0 + 1e-9; u += 0.05) {
+      for (double v = -1.0; v <= 1.0 + 1e-9; v += 0.05) {
+        const Eigen::Vector3d q_R =
+            X_R_top * Eigen::Vector3d(0.5 * task.randomization.support_top_size_m.x() * u,
+                                      0.5 * task.randomization.support_top_size_m.y() * v, 0.0);
+        closest_m = std::min(closest_m, (q_R.head<2>() - clear.center_R).norm());
+      }
+    }
+    EXPECT_GE(closest_m, clear.radius_m - 1e-3);
+    if (p.note.find("support_keep_clear") != std::string::npos) ++moved;
+    // The same seed under 4dof is where it would have been without the rule.
+    const TestPlacement four = SampleTestPlacement(task, Condition::k4Dof, seed);
+    if (p.note.find("support_keep_clear") == std::string::npos) {
+      EXPECT_NEAR((p.offset_m - four.offset_m).norm(), 0.0, 1e-12);
+    } else {
+      EXPECT_GT((p.offset_m - four.offset_m).norm(), 0.0);
+    }
+  }
+  std::printf("  %d of 20 supports moved to leave the set-down place free\n", moved);
+  EXPECT_GT(moved, 0);
 }
 
 // Distractors, one of them the task object's shape with another print, on free table spots.
