@@ -152,6 +152,8 @@ class Adapter {
     double bound_rad = 0.0;  // The branch-jump bound of this step.
   };
   bool TrackSpan(Arm arm, const std::vector<double>& times, std::vector<TimedJoints>* waypoints);
+  std::vector<double> ReachableFrom(Arm arm, const std::vector<double>& times,
+                                    const std::function<Pose(double)>& adapted_pose) const;
   bool RetryOnOtherBranches(Arm arm, const std::vector<double>& times, const Pose& X_RE_first,
                             std::vector<TimedJoints>* waypoints);
   TrackedStep TrackStep(Arm arm, const ArmJoints& q_previous, double t_previous_s,
@@ -412,12 +414,41 @@ bool Adapter::RunPlannedPrimitive(Arm arm, int index, const std::string& note) {
     for (size_t n = k + 1; n < p.key_poses.size() && p.key_poses[n].linear; ++n) {
       lines_after.push_back(KeyPoseTarget(p.key_poses[n], dX_RO_));
     }
-    const bool moved = key.linear ? MoveLinear(arm, X_RE_goal, p.t_begin_s, what.str())
-                                  : MovePlannedToPose(arm, X_RE_goal, p.t_begin_s, what.str(),
-                                                      lines_after);
+    bool moved = key.linear ? MoveLinear(arm, X_RE_goal, p.t_begin_s, what.str())
+                            : MovePlannedToPose(arm, X_RE_goal, p.t_begin_s, what.str(),
+                                                lines_after);
+    bool planned_instead = false;
+    if (!moved && key.linear && k == 0 && options_.plan_refused_first_line) {
+      // The primitive's first move starts wherever the arm was left (the servo arm at the test
+      // bottleneck, on the branch the servo's differential IK ended on) and goes to a pose in
+      // free space above the object (a pregrasp): the demo's straight line is not needed there,
+      // and on the servo's branch it can cross a singularity (hang_pan 4dof seed 6: a 0.75 rad
+      // step half-way). Planned instead, with the same look-ahead; the line's failure is the
+      // one reported if planning fails too.
+      const AdaptResult line_failure = result_;
+      moved = MovePlannedToPose(arm, X_RE_goal, p.t_begin_s, what.str(), lines_after);
+      if (moved) {
+        const AdaptResult defaults;
+        result_.status = defaults.status;
+        result_.failed_arm = defaults.failed_arm;
+        result_.failed_demo_time_s = defaults.failed_demo_time_s;
+        result_.failed_X_RE = defaults.failed_X_RE;
+        result_.message = defaults.message;
+        planned_instead = true;
+      } else {
+        const std::string planned_message = result_.message;
+        result_.status = line_failure.status;
+        result_.failed_arm = line_failure.failed_arm;
+        result_.failed_demo_time_s = line_failure.failed_demo_time_s;
+        result_.failed_X_RE = line_failure.failed_X_RE;
+        result_.message = line_failure.message + " (planned instead: " + planned_message + ")";
+      }
+    }
     if (!moved) return false;
+    if (planned_instead) what << "; the straight line was refused, planned instead";
     Phase motion{arm,         p.kind,
-                 index,       key.linear ? PhaseKind::kLinear : PhaseKind::kPlanned,
+                 index,       key.linear && !planned_instead ? PhaseKind::kLinear
+                                                             : PhaseKind::kPlanned,
                  t_begin,     line.end_time_s(),
                  p.t_begin_s, p.t_end_s,
                  1.0,         what.str() + (note.empty() ? "" : "; " + note)};
@@ -559,21 +590,29 @@ bool Adapter::AdaptSpan(const ActSpan& span, std::vector<TimedJoints>* waypoints
 // times, IK seeded from the previous solution moved by the demo's own joint step. On the same
 // branch this follows the demo's redundancy resolution (the elbow moves as demonstrated), and
 // for dX_RO = I the seed is already the demo's configuration, so the demo is reproduced.
-bool Adapter::AdaptCartesian(const ActSpan& span, const std::vector<double>& times,
+bool Adapter::AdaptCartesian(const ActSpan& span, const std::vector<double>& all_times,
                              std::vector<TimedJoints>* waypoints) {
   const Arm arm = span.arm;
   const kinematics::IkSolver& ik = context_.ik(arm);
   const ArmJoints q_now = timeline(arm).end_q();
+  const Pose X_RE_now = model(arm).TcpPose(q_now);
+  auto adapted_pose = [&](double t_s) {  // Eq. 1 on the EE path.
+    return dX_RO_ * model(arm).TcpPose(DemoJointsAt(demo_, arm, t_s));
+  };
+  // At the first pose already (the servo arm at the test bottleneck): keep the arm's branch.
+  const bool at_start = [&] {
+    const Pose X_RE_first = adapted_pose(all_times.front());
+    return geometry::TranslationDistance(X_RE_now, X_RE_first) < options_.at_pose_tolerance_m &&
+           geometry::RotationDistance(X_RE_now, X_RE_first) < options_.at_pose_tolerance_rad;
+  }();
+  const std::vector<double> times =
+      at_start ? all_times : ReachableFrom(arm, all_times, adapted_pose);
   // --- The first waypoint: keep the arm's branch if it is there, else the demo's. ---
   const ArmJoints q_demo_first = DemoJointsAt(demo_, arm, times.front());
-  const Pose X_RE_first = dX_RO_ * model(arm).TcpPose(q_demo_first);  // Eq. 1 on the EE path.
+  const Pose X_RE_first = adapted_pose(times.front());
   {
-    // At the first pose already (the servo arm at the test bottleneck): keep the arm's
-    // branch. Elsewhere the demo's configuration is the natural branch; try both.
-    const Pose X_RE_now = model(arm).TcpPose(q_now);
-    const bool at_start =
-        geometry::TranslationDistance(X_RE_now, X_RE_first) < options_.at_pose_tolerance_m &&
-        geometry::RotationDistance(X_RE_now, X_RE_first) < options_.at_pose_tolerance_rad;
+    // Elsewhere than at the first pose the demo's configuration is the natural branch; try
+    // both.
     const std::vector<ArmJoints> seeds = at_start ? std::vector<ArmJoints>{q_now, q_demo_first}
                                                   : std::vector<ArmJoints>{q_demo_first, q_now};
     // First from the seeds alone (no random restarts: a restart lands on whichever branch it
@@ -600,6 +639,29 @@ bool Adapter::AdaptCartesian(const ActSpan& span, const std::vector<double>& tim
     if (at_start) return false;  // The servo arm keeps its branch at the bottleneck.
   }
   return RetryOnOtherBranches(arm, times, X_RE_first, waypoints);
+}
+
+// The act's demo times from the first whose adapted pose has an IK solution, if the first has
+// none and one within max_unreachable_approach_s has (sampled every 0.1 s of demo time); else
+// all of them (the first pose's failure is then reported).
+std::vector<double> Adapter::ReachableFrom(
+    Arm arm, const std::vector<double>& times,
+    const std::function<Pose(double)>& adapted_pose) const {
+  if (options_.max_unreachable_approach_s <= 0.0 || times.size() < 2) return times;
+  const kinematics::IkSolver& ik = context_.ik(arm);
+  const ArmJoints q_seed = DemoJointsAt(demo_, arm, times.front());
+  if (ik.Solve(adapted_pose(times.front()), q_seed, options_.ik).ok()) return times;
+  constexpr double kProbeS = 0.1;
+  double next_probe_s = times.front() + kProbeS;
+  for (std::size_t i = 1; i < times.size(); ++i) {
+    if (times[i] - times.front() > options_.max_unreachable_approach_s) break;
+    if (times[i] < next_probe_s - 1e-9) continue;
+    next_probe_s = times[i] + kProbeS;
+    if (ik.Solve(adapted_pose(times[i]), DemoJointsAt(demo_, arm, times[i]), options_.ik).ok()) {
+      return std::vector<double>(times.begin() + static_cast<std::ptrdiff_t>(i), times.end());
+    }
+  }
+  return times;
 }
 
 // A span that failed from its first waypoint's branch is tried again from other IK solutions
@@ -1059,6 +1121,8 @@ void AdaptOptions::Validate() const {
           "redundancy_pull_max_rad must be within [0, max_joint_step_rad]");
   require(max_step_subdivision >= 1 && max_step_subdivision <= 64,
           "max_step_subdivision must be within [1, 64]");
+  require(max_unreachable_approach_s >= 0.0 && std::isfinite(max_unreachable_approach_s),
+          "max_unreachable_approach_s must be >= 0");
   require(first_waypoint_branches >= 0 && first_waypoint_branches <= 1000,
           "first_waypoint_branches must be within [0, 1000]");
   require(std::isfinite(linear_step_m) && linear_step_m > 0.0,

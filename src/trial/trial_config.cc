@@ -835,6 +835,8 @@ void Visit(Fields& f, coordination::AdaptOptions& o) {
   f.Number("redundancy_pull_max_rad", o.redundancy_pull_max_rad, Ge(0.0), "rad");
   f.Integer("max_step_subdivision", o.max_step_subdivision, Closed(1, 64));
   f.Integer("first_waypoint_branches", o.first_waypoint_branches, Closed(0, 1000));
+  f.Number("max_unreachable_approach_s", o.max_unreachable_approach_s, Ge(0.0), "s");
+  f.Flag("plan_refused_first_line", o.plan_refused_first_line);
   f.Number("linear_step_m", o.linear_step_m, Gt(0.0), "m");
   f.Number("linear_step_rad", o.linear_step_rad, Gt(0.0), "rad");
   f.Number("act_velocity_scale", o.act_velocity_scale, OpenClosed(0.0, 1.0));

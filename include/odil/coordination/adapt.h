@@ -102,6 +102,15 @@ struct AdaptOptions {
   /// this many random IK starts of its first pose (distinct solutions only; not for the servo
   /// arm, which starts the act at the bottleneck on its own branch); 0 disables.
   int first_waypoint_branches = 8;
+  /// A Cartesian act whose first adapted poses are out of reach (the demo's approach from far
+  /// away, swung by a tilted object's dX_RO) starts at the first reachable one within this much
+  /// demo time of its start; the planned approach goes there instead. Not for the servo arm.
+  /// 0 disables.
+  double max_unreachable_approach_s = 3.0;
+  /// A stabilize/rearrange primitive whose first key pose is a straight line that cannot be
+  /// followed (IK or branch jump) is planned to that pose instead; later key poses keep their
+  /// lines.
+  bool plan_refused_first_line = true;
   /// Straight-line key-pose moves are interpolated with at most this translation (m) and
   /// rotation (rad) between IK waypoints: small against max_joint_step_rad, and the TCP stays
   /// within 2e-5 m of the line between them, TOTG's blends included (measured in the tests).

@@ -784,6 +784,47 @@ TEST_F(AdaptTest, PathEndingJustPastTheWorkspaceEdgeIsFollowedWithinTheTolerance
               "off\n", 1e3 * hi, 1e3 * worst_m);
 }
 
+// An act whose first adapted poses are out of reach (the demo's approach from far away, swung
+// out by dX_RO) starts at its first reachable pose, within max_unreachable_approach_s; the
+// planned approach goes there. The demo here retracts the stretched right arm, and dX_RO
+// shifts the path outwards so that its start is provably beyond the reach bound.
+TEST_F(AdaptTest, ActWhoseStartIsOutOfReachStartsAtItsFirstReachablePose) {
+  const kinematics::ArmModel& model = Model(Arm::kRight);
+  JointPath retract = RightPath(2.4);
+  retract.wiggle = ArmJoints::Zero();
+  ArmJoints stretch = ArmJoints::Zero();
+  stretch[1] = -0.6;
+  stretch[3] = -0.8;
+  retract.q0 = RightPath(2.4).q0 + stretch;
+  retract.delta = -stretch;
+  const JointTrajectory demo = MakeDemo(LeftPath(2.4), retract, 2.4);
+  const Eigen::Vector3d p_RE_start = model.TcpPose(DemoAt(demo, Arm::kRight, 0.4)).translation();
+  const Eigen::Vector3d u = (p_RE_start - model.shoulder_R()).normalized();
+  const Pose dX_RO = Pose::FromTranslation(
+      (model.reach_bound_m() - (p_RE_start - model.shoulder_R()).norm() + 0.01) * u);
+  ASSERT_GT((dX_RO * p_RE_start - model.shoulder_R()).norm(), model.reach_bound_m());
+  TaskPlan plan;
+  plan.paradigm = Paradigm::kActAct;
+  plan.primitives[1] = {Act(0.4, 2.0)};
+  const robot::JointState current = AtTestBottleneck(demo, Pose::Identity());
+
+  AdaptOptions no_skip;
+  no_skip.max_unreachable_approach_s = 0.0;
+  const AdaptResult refused = Adapt(plan, demo, dX_RO, current, *context_, no_skip);
+  EXPECT_EQ(refused.status, AdaptStatus::kIkFailed) << refused.message;
+  EXPECT_NEAR(refused.failed_demo_time_s, 0.4, kTimeToleranceS);
+
+  const AdaptResult r = Adapt(plan, demo, dX_RO, current, *context_);
+  ExpectWellFormed(r, current, AdaptOptions());
+  ExpectActPosesTransformed(r, demo, dX_RO, Arm::kRight);
+  const double t_first = r.act_waypoints[1].front().demo_t_s;
+  EXPECT_GT(t_first, 0.4);
+  EXPECT_LE(t_first, 0.4 + AdaptOptions().max_unreachable_approach_s);
+  // Every skipped pose is out of reach of the solver (it starts at the first one it solves).
+  EXPECT_EQ(r.act_waypoints[1].back().demo_t_s, 2.0);
+  std::printf("act starts at demo t = %.2f s (window from 0.4 s)\n", t_first);
+}
+
 // A stabilize that starts while the other arm acts (in the demo) runs before those acts: the
 // planner needs the other arm still, and the act needs the object stabilized.
 TEST_F(AdaptTest, StabilizeStartingDuringAnActRunsBeforeIt) {
