@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
@@ -37,6 +38,8 @@ void RoboTapServoOptions::Validate() const {
           "control_period_s must be > 0");
   Require(min_points >= 3, "min_points must be >= 3 (IBVS on 6 DoF needs 3 points)");
   Require(reacquire_below_points >= min_points, "reacquire_below_points must be >= min_points");
+  Require(acquisition_epipolar_px >= 0.0 && std::isfinite(acquisition_epipolar_px),
+          "acquisition_epipolar_px must be >= 0");
   Require(klt_window_px >= 3 && klt_window_px % 2 == 1, "klt_window_px must be odd and >= 3");
   Require(klt_pyramid_levels >= 0, "klt_pyramid_levels must be >= 0");
   Require(klt_max_iterations >= 1, "klt_max_iterations must be >= 1");
@@ -53,6 +56,7 @@ void RoboTapServoOptions::Validate() const {
   Require(stall_improvement_px >= 0.0 && std::isfinite(stall_improvement_px),
           "stall_improvement_px must be >= 0");
   Require(stall_steps >= 1, "stall_steps must be >= 1");
+  Require(stall_reacquisitions >= 0, "stall_reacquisitions must be >= 0");
   Require(max_lost_steps >= 1, "max_lost_steps must be >= 1");
   Require(timeout_s > 0.0 && std::isfinite(timeout_s), "timeout_s must be > 0");
   features.Validate();
@@ -220,6 +224,28 @@ bool RoboTapServo::Acquire(const camera::RgbdFrame& live, const cv::Mat& gray) {
     live_px_.push_back(features.keypoints[m.index_b].pt);
     target_.push_back(m.index_a);
   }
+  // The epipolar check needs 8 pairs for a fundamental matrix; fewer are kept as they are (and
+  // are below min_points anyway unless min_points < 8).
+  if (options_.acquisition_epipolar_px > 0.0 && live_px_.size() >= 8) {
+    std::vector<cv::Point2f> star_px;
+    star_px.reserve(target_.size());
+    for (int i : target_) star_px.push_back(bottleneck_features_.keypoints[i].pt);
+    cv::Mat inliers;
+    const cv::Mat F = cv::findFundamentalMat(star_px, live_px_, cv::USAC_MAGSAC,
+                                             options_.acquisition_epipolar_px, 0.999, 10000,
+                                             inliers);
+    if (!F.empty() && inliers.total() == live_px_.size()) {
+      std::size_t kept = 0;
+      for (std::size_t i = 0; i < live_px_.size(); ++i) {
+        if (inliers.at<uchar>(static_cast<int>(i)) == 0) continue;
+        live_px_[kept] = live_px_[i];
+        target_[kept] = target_[i];
+        ++kept;
+      }
+      live_px_.resize(kept);
+      target_.resize(kept);
+    }
+  }
   return static_cast<int>(live_px_.size()) >= options_.min_points;
 }
 
@@ -271,10 +297,20 @@ StepRecord RoboTapServo::Step(const StepInputs& in) {
   cv::Mat gray;
   cv::cvtColor(live.rgb, gray, cv::COLOR_RGB2GRAY);
   Track(gray);
-  if (static_cast<int>(live_px_.size()) < options_.reacquire_below_points) {
+  const bool forced = reacquire_next_;
+  reacquire_next_ = false;
+  if (forced || static_cast<int>(live_px_.size()) < options_.reacquire_below_points) {
     const std::size_t before = live_px_.size();
     const bool first = acquisitions_ == 0;
-    if (!Acquire(live, gray) && static_cast<int>(before) >= options_.min_points) {
+    const std::vector<cv::Point2f> kept_px = live_px_;
+    const std::vector<int> kept_target = target_;
+    if (!Acquire(live, gray) && forced) {
+      // A stall's re-acquisition that finds too few pairs keeps the tracks it had.
+      live_px_ = kept_px;
+      target_ = kept_target;
+      record.event = "re-acquisition after a stall found too few matches; tracks kept";
+    } else if (static_cast<int>(live_px_.size()) < options_.min_points &&
+               static_cast<int>(before) >= options_.min_points) {
       // Matching failed this frame but enough tracks remained: they were replaced, so say so.
       record.event = "re-acquisition found too few matches";
     } else {
@@ -366,7 +402,16 @@ StepRecord RoboTapServo::Step(const StepInputs& in) {
   if (mean_px < best_mean_px_ - options_.stall_improvement_px) {
     best_mean_px_ = mean_px;
     steps_without_progress_ = 0;
-  } else if (++steps_without_progress_ >= options_.stall_steps) {
+  } else if (++steps_without_progress_ >= options_.stall_steps &&
+             stall_reacquisitions_done_ < options_.stall_reacquisitions) {
+    ++stall_reacquisitions_done_;
+    reacquire_next_ = true;
+    char why[160];
+    std::snprintf(why, sizeof(why),
+                  "IBVS stalled at %.2f px: re-acquiring the points (%d of %d)", mean_px,
+                  stall_reacquisitions_done_, options_.stall_reacquisitions);
+    record.event = why;
+  } else if (steps_without_progress_ >= options_.stall_steps) {
     char why[200];
     std::snprintf(why, sizeof(why),
                   "IBVS stalled: mean pixel error %.2f px (converged below %.2f px) has not "

@@ -631,6 +631,8 @@ void ThreeStageServo::EnterStage1(const std::string& why, StepRecord* record) {
   wrist_window_.clear();
   wrist_roi_ = cv::Rect();
   steps_at_prior_ = 0;
+  // The stall clock restarts with the next step (CheckObjectMoved sets the prior directly).
+  stage1_best_error_m_ = std::numeric_limits<double>::infinity();
   moved_votes_ = 0;
   record->event = "stage 1: " + why;
 }

@@ -759,6 +759,7 @@ void Visit(Fields& f, servo::RoboTapServoOptions& o) {
   VisitFeaturesAndMatcher(f, o.features, o.matcher);
   f.Integer("min_points", o.min_points, Ge(3));
   f.Integer("reacquire_below_points", o.reacquire_below_points, Ge(3));
+  f.Number("acquisition_epipolar_px", o.acquisition_epipolar_px, Ge(0.0), "px");
   f.Integer("klt_window_px", o.klt_window_px, Ge(3), "px");
   f.Integer("klt_pyramid_levels", o.klt_pyramid_levels, Ge(0));
   f.Integer("klt_max_iterations", o.klt_max_iterations, Ge(1));
@@ -773,6 +774,7 @@ void Visit(Fields& f, servo::RoboTapServoOptions& o) {
   f.Integer("converge_window", o.converge_window, Ge(1), "steps");
   f.Number("stall_improvement_px", o.stall_improvement_px, Ge(0.0), "px");
   f.Integer("stall_steps", o.stall_steps, Ge(1), "steps");
+  f.Integer("stall_reacquisitions", o.stall_reacquisitions, Ge(0));
   f.Integer("max_lost_steps", o.max_lost_steps, Ge(1), "steps");
   f.Number("timeout_s", o.timeout_s, Gt(0.0), "s");
   f.Section(

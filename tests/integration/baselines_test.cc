@@ -133,16 +133,12 @@ TEST_F(Baselines, RoboTapEndsNearTheBottleneckFromAbove) {
         options.timeout_s = kWristTimeoutS;
         return std::make_unique<RoboTapServo>(bottleneck_->views, *model_, options);
       });
-  // Measured (docs/baselines.md): the IBVS brings the camera from 10 cm above to within ~1 cm,
-  // then settles at a ~5 px mean residual (mismatched points, no outlier model) and stops
-  // with "stalled" rather than at its 1 px threshold. Either way it must end before the
-  // timeout, with a reason if it did not converge.
-  EXPECT_EQ(o.run.failure_reason.find("timeout"), std::string::npos) << o.run.failure_reason;
-  if (!o.run.converged) {
-    EXPECT_NE(o.run.failure_reason.find("stalled"), std::string::npos) << o.run.failure_reason;
-  }
-  EXPECT_LT(o.error_m, 0.03);  // Measured 9.6-19.7 mm.
-  EXPECT_LT(o.error_rad, 3.0 * kDeg);
+  // Measured (docs/baselines.md): without the epipolar check on the acquired pairs the IBVS
+  // settled at a 5-11 px mean residual, 9.6-19.7 mm off, and stopped with "stalled"; with it,
+  // it converges below its 2 px threshold (2.08 mm / 0.02° in session 9).
+  ASSERT_TRUE(o.run.converged) << o.run.failure_reason;
+  EXPECT_LT(o.error_m, 0.005);
+  EXPECT_LT(o.error_rad, 1.0 * kDeg);
 }
 
 }  // namespace

@@ -57,6 +57,12 @@ struct RoboTapServoOptions {
   /// margin for the points' noise and the depth checks.
   int min_points = 8;
   int reacquire_below_points = 20;
+  /// Acquired pairs off the epipolar geometry of the bottleneck and live views by more than
+  /// this (pixels; a fundamental matrix by MAGSAC++, cv::findFundamentalMat) are dropped before
+  /// tracking: TAPIR's tracks come from a global search and a refinement and are rarely wrong,
+  /// our ratio-test matches are (a wrong pair is a residual IBVS cannot remove: the servo
+  /// stalled at 5-11 px without this). 0 keeps every match.
+  double acquisition_epipolar_px = 2.0;
 
   // --- KLT tracking (TrackPointsPyramidalLk) ---
   /// 21 px window and 3 pyramid levels (OpenCV's defaults are 21 / 3): ±~80 px per frame, far
@@ -80,15 +86,23 @@ struct RoboTapServoOptions {
 
   // --- Convergence and failure ---
   /// Converged when the mean pixel error |p − p*| of the tracked points is below this for
-  /// converge_window consecutive frames: 1 px at fx ≈ 430 px and 0.25 m is ~0.6 mm.
-  double converged_px = 1.0;
+  /// converge_window consecutive frames: 2 px at fx ≈ 430 px and 0.25 m is ~1.2 mm (1 px, until
+  /// session 9, was below what the 4-DoF law reaches with the tilt held under the hand-eye
+  /// calibration error: lift_rack and uncover_scissor seed 1 settled at 1.36-1.38 px, 0.4-0.7
+  /// mm from the bottleneck, and "stalled").
+  double converged_px = 2.0;
   int converge_window = 3;
-  /// IBVS with mismatched points (no outlier model) settles where the least-squares residual
-  /// is smallest, above converged_px: when the mean pixel error has not improved by
-  /// stall_improvement_px for stall_steps frames (3 s), the servo fails with "stalled" instead
-  /// of waiting for the timeout. Measured in simulation: it settles at 5-11 px, 1-2 cm off.
+  /// IBVS with mismatched or drifted points settles where the least-squares residual is
+  /// smallest, above converged_px: when the mean pixel error has not improved by
+  /// stall_improvement_px for stall_steps frames (3 s), the points are re-acquired
+  /// (stall_reacquisitions times), then the servo fails with "stalled" instead of waiting for
+  /// the timeout. Measured in simulation before the epipolar check: it settled at 5-11 px,
+  /// 1-2 cm off.
   double stall_improvement_px = 0.05;
   int stall_steps = 30;
+  /// A stall first re-acquires the points by matching (fresh pairs replace drifted tracks) up
+  /// to this many times; then it fails.
+  int stall_reacquisitions = 2;
   /// Frames in a row with fewer than min_points usable points (arm holding still) before
   /// failing with "lost".
   int max_lost_steps = 30;
@@ -185,6 +199,8 @@ class RoboTapServo final : public VisualServo {
   int acquisitions_ = 0;
   double best_mean_px_ = 1e9;
   int steps_without_progress_ = 0;
+  int stall_reacquisitions_done_ = 0;
+  bool reacquire_next_ = false;
 };
 
 }  // namespace odil::servo
