@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "bench_report.h"
+#include "cli_lists.h"
 #include "commands.h"
 #include "odil/camera/intrinsics.h"
 #include "odil/config/output_dir.h"
@@ -55,22 +56,6 @@ struct BenchStage1Args {
   bool quiet = false;
   std::string config;
 };
-
-std::vector<std::string> SplitList(const std::vector<std::string>& items) {
-  std::vector<std::string> out;
-  for (const std::string& item : items) {
-    std::size_t start = 0;
-    while (start <= item.size()) {
-      const std::size_t comma = item.find(',', start);
-      const std::string part = item.substr(start, comma == std::string::npos ? std::string::npos
-                                                                            : comma - start);
-      if (!part.empty()) out.push_back(part);
-      if (comma == std::string::npos) break;
-      start = comma + 1;
-    }
-  }
-  return out;
-}
 
 /// One mask registered against the demo object: what the gates measured and, from ground truth,
 /// whether its pose (through Eq. 2) would have been a right prior.

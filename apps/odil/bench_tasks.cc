@@ -35,6 +35,7 @@
 #include <vector>
 
 #include "bench_report.h"
+#include "cli_lists.h"
 #include "commands.h"
 #include "odil/config/output_dir.h"
 #include "odil/demo/demonstration.h"
@@ -246,17 +247,6 @@ std::optional<json> DoneResult(const fs::path& out, const TrialId& id) {
   std::optional<json> r = ReadJson(out / id.Dir() / "result.json");
   if (r && r->value("complete", false)) return r;
   return std::nullopt;
-}
-
-std::vector<std::string> SplitList(const std::vector<std::string>& items) {
-  std::vector<std::string> out;
-  for (const std::string& item : items) {
-    std::stringstream ss(item);
-    for (std::string p; std::getline(ss, p, ',');) {
-      if (!p.empty()) out.push_back(p);
-    }
-  }
-  return out;
 }
 
 std::string MethodLabel(const std::string& method) {
