@@ -181,6 +181,16 @@ class Adapter {
   void Sync();
   void AddPhase(Phase phase);
   void Finish();
+  /// Fail()'s fields: saved before a retry, cleared when it succeeds, restored when it fails.
+  struct Failure {
+    AdaptStatus status;
+    Arm arm;
+    double demo_t_s;
+    Pose X_RE;
+    std::string message;
+  };
+  Failure SavedFailure() const;
+  void ClearFailure();
   bool Fail(AdaptStatus status, Arm arm, double demo_t_s, const Pose& X_RE,
             const std::string& message);
 
@@ -210,6 +220,20 @@ bool Adapter::Fail(AdaptStatus status, Arm arm, double demo_t_s, const Pose& X_R
   result_.failed_X_RE = X_RE;
   result_.message = message;
   return false;
+}
+
+Adapter::Failure Adapter::SavedFailure() const {
+  return {result_.status, result_.failed_arm, result_.failed_demo_time_s, result_.failed_X_RE,
+          result_.message};
+}
+
+void Adapter::ClearFailure() {
+  const AdaptResult defaults;
+  result_.status = defaults.status;
+  result_.failed_arm = defaults.failed_arm;
+  result_.failed_demo_time_s = defaults.failed_demo_time_s;
+  result_.failed_X_RE = defaults.failed_X_RE;
+  result_.message = defaults.message;
 }
 
 bool Adapter::ValidateInput() {
@@ -425,23 +449,14 @@ bool Adapter::RunPlannedPrimitive(Arm arm, int index, const std::string& note) {
       // and on the servo's branch it can cross a singularity (hang_pan 4dof seed 6: a 0.75 rad
       // step half-way). Planned instead, with the same look-ahead; the line's failure is the
       // one reported if planning fails too.
-      const AdaptResult line_failure = result_;
+      const Failure line_failure = SavedFailure();
       moved = MovePlannedToPose(arm, X_RE_goal, p.t_begin_s, what.str(), lines_after);
       if (moved) {
-        const AdaptResult defaults;
-        result_.status = defaults.status;
-        result_.failed_arm = defaults.failed_arm;
-        result_.failed_demo_time_s = defaults.failed_demo_time_s;
-        result_.failed_X_RE = defaults.failed_X_RE;
-        result_.message = defaults.message;
+        ClearFailure();
         planned_instead = true;
       } else {
-        const std::string planned_message = result_.message;
-        result_.status = line_failure.status;
-        result_.failed_arm = line_failure.failed_arm;
-        result_.failed_demo_time_s = line_failure.failed_demo_time_s;
-        result_.failed_X_RE = line_failure.failed_X_RE;
-        result_.message = line_failure.message + " (planned instead: " + planned_message + ")";
+        Fail(line_failure.status, line_failure.arm, line_failure.demo_t_s, line_failure.X_RE,
+             line_failure.message + " (planned instead: " + result_.message + ")");
       }
     }
     if (!moved) return false;
@@ -675,12 +690,7 @@ bool Adapter::RetryOnOtherBranches(Arm arm, const std::vector<double>& times,
   if (options_.first_waypoint_branches <= 0) return false;
   // Fail()'s fields of the first attempt (before it they had their defaults: a failure ends
   // the adaptation).
-  const AdaptStatus first_status = result_.status;
-  const Arm first_arm = result_.failed_arm;
-  const double first_demo_t_s = result_.failed_demo_time_s;
-  const Pose first_X_RE = result_.failed_X_RE;
-  const std::string first_message = result_.message;
-  const AdaptResult defaults;
+  const Failure first = SavedFailure();
   const kinematics::ArmModel& arm_model = model(arm);
   std::vector<ArmJoints> tried = {waypoints->front().q_rad};
   std::mt19937_64 rng(options_.ik.seed + 0x9e3779b97f4a7c15ULL * (robot::Index(arm) + 1));
@@ -709,18 +719,14 @@ bool Adapter::RetryOnOtherBranches(Arm arm, const std::vector<double>& times,
     }
     waypoints->assign(1, {0.0, times.front(), solution.q});
     if (TrackSpan(arm, times, waypoints)) {
-      result_.status = defaults.status;
-      result_.failed_arm = defaults.failed_arm;
-      result_.failed_demo_time_s = defaults.failed_demo_time_s;
-      result_.failed_X_RE = defaults.failed_X_RE;
-      result_.message = defaults.message;
+      ClearFailure();
       return true;
     }
   }
   std::ostringstream also;
   also << " (the same from " << tried.size() - 1 << " other IK branch(es) of the act's first pose, "
        << options_.first_waypoint_branches << " random starts)";
-  return Fail(first_status, first_arm, first_demo_t_s, first_X_RE, first_message + also.str());
+  return Fail(first.status, first.arm, first.demo_t_s, first.X_RE, first.message + also.str());
 }
 
 // Every demo sample after the first waypoint (waypoints->front()), tracked from the previous
