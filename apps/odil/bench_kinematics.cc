@@ -39,7 +39,6 @@ struct BenchKinematicsArgs {
   int targets = 0;  // 0: 1000, or 100 with --quick.
   std::uint64_t seed = 0;
   std::string arm = "right";
-  bool cpu_budget = false;
   std::string out;
   bool force = false;
   std::string config;
@@ -71,7 +70,7 @@ double ThreadCpuSeconds() {
 struct Sample {
   bool success = false;    // Within tolerance and within the limits.
   bool converged = false;  // Within tolerance, limits ignored.
-  bool timeout = false;    // Failed because the time budget ran out.
+  bool exhausted = false;  // Failed because the work budget ran out.
   double wall_s = 0.0;
   double cpu_s = 0.0;
   int attempts = 0;
@@ -83,7 +82,7 @@ struct Summary {
   double converged_percent = 0.0;
   double median_ms = 0.0, p90_ms = 0.0, p99_ms = 0.0, max_ms = 0.0;
   double median_cpu_ms = 0.0, p99_cpu_ms = 0.0;
-  std::int64_t timeouts = 0;
+  std::int64_t exhausted = 0;
   double mean_attempts = 0.0;
   double mean_iterations = 0.0;
 };
@@ -94,7 +93,7 @@ Summary Summarise(const std::vector<Sample>& samples) {
   for (const Sample& x : samples) {
     s.success_percent += x.success;
     s.converged_percent += x.converged;
-    s.timeouts += x.timeout;
+    s.exhausted += x.exhausted;
     s.mean_attempts += x.attempts;
     s.mean_iterations += x.iterations;
     wall.push_back(1e3 * x.wall_s);
@@ -159,7 +158,6 @@ void Run(const BenchKinematicsArgs& args) {
   const trial::TrialOptions effective = LoadConfigOrDefaults(args.config);
   kinematics::IkOptions defaults =
       args.config.empty() ? kinematics::IkOptions{} : effective.adapt.ik;
-  if (args.cpu_budget) defaults.budget_clock = kinematics::IkBudgetClock::kThreadCpu;
 
   // The same targets and seeds for every row.
   std::mt19937_64 rng(args.seed);
@@ -181,7 +179,7 @@ void Run(const BenchKinematicsArgs& args) {
                                                       {"seed"},
                                                       {"success", "%", 1},
                                                       {"converged", "%", 1},
-                                                      {"timeouts"},
+                                                      {"budget exhausted"},
                                                       {"median", "ms", 3},
                                                       {"p90", "ms", 3},
                                                       {"p99", "ms", 3},
@@ -219,7 +217,7 @@ void Run(const BenchKinematicsArgs& args) {
         s.wall_s = r.solve_time_s;
         s.success = r.ok() && model.WithinLimits(r.q);
         s.converged = r.ok();
-        s.timeout = r.status == kinematics::IkStatus::kTimeout;
+        s.exhausted = r.status == kinematics::IkStatus::kBudgetExhausted;
         s.attempts = r.attempts;
         s.iterations = r.iterations;
         ours.push_back(s);
@@ -260,7 +258,7 @@ void Run(const BenchKinematicsArgs& args) {
         const bool is_odil = samples == &ours;
         table.AddRow({std::string(name), std::string(mode_name), std::string(seed_name),
                       s.success_percent, s.converged_percent,
-                      is_odil ? BenchValue(s.timeouts) : BenchValue(), s.median_ms, s.p90_ms,
+                      is_odil ? BenchValue(s.exhausted) : BenchValue(), s.median_ms, s.p90_ms,
                       s.p99_ms, s.max_ms, s.median_cpu_ms, s.p99_cpu_ms, s.mean_attempts,
                       s.mean_iterations});
       }
@@ -280,17 +278,16 @@ void Run(const BenchKinematicsArgs& args) {
                 defaults.position_tolerance_m, defaults.rotation_tolerance_rad);
   table.AddNote(buffer);
   std::snprintf(buffer, sizeof(buffer),
-                "odil: IkOptions defaults (timeout %.0f ms of %s). KDL LMA: one attempt "
+                "odil: IkOptions defaults (budget %d iterations). KDL LMA: one attempt "
                 "from the seed, 500 iterations max, no joint limits (solutions wrapped by 2 pi "
                 "into the limits where possible); 4-DoF masks its rotation error to the z "
                 "component of the rotation vector, a different yaw measure than odil's.",
-                1e3 * defaults.timeout_s,
-                args.cpu_budget ? "thread CPU time (--cpu-budget)" : "wall-clock time");
+                defaults.max_iterations);
   table.AddNote(buffer);
   table.AddNote(
-      "Times: wall clock per solve on one thread; cpu: that thread's CPU time (a timeout whose "
-      "CPU time is far below the budget was spent descheduled); timeouts: odil failures whose "
-      "budget ran out; attempts: starts tried; iterations: Newton iterations + SLSQP "
+      "Times: wall clock per solve on one thread; cpu: that thread's CPU time; budget "
+      "exhausted: odil failures whose work budget (max_iterations) ran out; attempts: starts "
+      "tried; iterations: Newton iterations + SLSQP "
       "evaluations (KDL: LMA iterations).");
   const std::string cpu = CpuModel();
   const std::string load_after = LoadAverage();
@@ -300,8 +297,7 @@ void Run(const BenchKinematicsArgs& args) {
   table.SetMeta("targets", targets);
   table.SetMeta("arm", args.arm);
   table.SetMeta("near_seed_perturbation_rad", kNearSeedPerturbation);
-  table.SetMeta("ik_options", {{"timeout_s", defaults.timeout_s},
-                               {"budget_clock", args.cpu_budget ? "thread_cpu" : "wall"},
+  table.SetMeta("ik_options", {{"max_iterations", defaults.max_iterations},
                                {"position_tolerance_m", defaults.position_tolerance_m},
                                {"rotation_tolerance_rad", defaults.rotation_tolerance_rad},
                                {"max_restarts", defaults.max_restarts},
@@ -338,8 +334,6 @@ void RegisterBenchKinematics(CLI::App& bench) {
   cmd->add_option("--arm", args->arm, "left or right")
       ->check(CLI::IsMember({"left", "right"}))
       ->capture_default_str();
-  cmd->add_flag("--cpu-budget", args->cpu_budget,
-                "Count the IK time budget in thread CPU time (for loaded machines)");
   cmd->add_option("--out", args->out, "Write results.md and results.json into this folder");
   cmd->add_flag("--force", args->force, "Replace a non-empty --out folder");
   AddConfigOption(*cmd, &args->config)

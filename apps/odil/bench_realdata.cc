@@ -65,7 +65,9 @@ struct Dataset {
 Dataset LoadDataset(const std::string& path) {
   Dataset d;
   d.root = path;
-  if (!fs::is_directory(d.root)) DataError(d.root, "no such folder (expected visp-rbt-apriltag)");
+  std::error_code ec;
+  if (!fs::is_directory(d.root, ec))
+    DataError(d.root, "no such folder (expected visp-rbt-apriltag)");
   const fs::path cam = d.root / "cam.json";
   std::ifstream cam_in(cam);
   if (!cam_in) DataError(cam, "missing (intrinsics)");

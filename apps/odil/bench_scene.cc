@@ -88,10 +88,8 @@ bool SolveWristCameraPose(const kinematics::IkSolver& ik, const geometry::Pose& 
                           robot::ArmJoints* q) {
   kinematics::IkOptions options;
   options.mode = kinematics::IkMode::k6Dof;
-  // Set-up, not control: a generous budget counted in CPU time, so that a loaded machine does
-  // not make the benchmark's pose set depend on the load.
-  options.timeout_s = 0.2;
-  options.budget_clock = kinematics::IkBudgetClock::kThreadCpu;
+  // Set-up, not control: a generous work budget (the pose set never depends on the machine).
+  options.max_iterations = 200000;
   const kinematics::IkResult r = ik.Solve(X_RCw * X_ECw.inverse(), seed, options);
   if (!r.ok()) return false;
   *q = r.q;

@@ -405,7 +405,8 @@ void Run(const BenchStage1Args& args) {
       given_demos.emplace(task.name, demo::LoadDemonstration(fs::path(args.demos) / task.name));
     }
   }
-  config::OutputDir out(args.out, args.force);  // Before the run: fail fast on user data.
+  // Before the run: fail fast on user data (and never replace a folder holding an input).
+  config::OutputDir out(args.out, args.force, {args.demos, args.config});
   const ProgressLine log(args.quiet ? ProgressLine::kQuiet : ProgressLine::kNormal,
                          "[bench stage1] ");
   log.Line(command);

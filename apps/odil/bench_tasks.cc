@@ -937,7 +937,8 @@ void RunMerge(const MergeArgs& args) {
     if (!merged) merged = m;
     inputs.push_back(in);
   }
-  config::OutputDir out(args.out, args.force);
+  config::OutputDir out(args.out, args.force,
+                        std::vector<fs::path>(args.inputs.begin(), args.inputs.end()));
   const ProgressLine log(ProgressLine::kNormal, "[bench tasks-merge] ");
   std::error_code ec;
   int copied = 0, duplicates = 0;

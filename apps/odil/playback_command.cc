@@ -119,7 +119,10 @@ void RunPlayback(const PlaybackArgs& args) {
     throw std::invalid_argument("--tolerance-rad must be a finite number >= 0");
   }
   std::unique_ptr<config::OutputDir> out;
-  if (!args.out.empty()) out = std::make_unique<config::OutputDir>(args.out, args.force);
+  if (!args.out.empty()) {
+    out = std::make_unique<config::OutputDir>(
+        args.out, args.force, std::vector<std::filesystem::path>{args.recording, args.demo});
+  }
   const playback::Recording recording = playback::LoadRecording(dir);
   const LiveOutcome live = ReadLiveOutcome(recording, dir.string());
   const std::string demo_path =
@@ -153,7 +156,7 @@ void RunPlayback(const PlaybackArgs& args) {
   }
   servo::ServoRunOptions run_options;
   run_options.stop = robot.ended_flag();
-  perception::SeedLibraryRandomness(options.seed);  // as trial::RunTrial does
+  perception::UseOneLibraryThread();  // as trial::RunTrial does
   const servo::ServoRunResult result = servo::RunServo(*servo, robot, global, wrist, run_options);
   const playback::PlaybackComparison c =
       playback::ComparePlayback(recording, robot, args.tolerance_rad);

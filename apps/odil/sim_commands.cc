@@ -41,7 +41,7 @@ void RunRender(const RenderArgs& args) {
   // The config file's world section (noise, calibration error, rendering, physics), if given.
   trial::TrialOptions effective = LoadConfigOrDefaults(args.config);
   sim::SceneDescription scene = sim::LoadScene(args.scene);
-  config::OutputDir out(args.out, args.force);
+  config::OutputDir out(args.out, args.force, {args.config});
   sim::WorldOptions& options = effective.world;
   options.seed = args.seed;
   if (args.no_noise) options.sensor_noise = false;

@@ -196,7 +196,8 @@ void RunDemo(const DemoArgs& args) {
     throw std::runtime_error("the demonstrator could not perform " + task.name + ": " +
                              recorded.message);
   }
-  demo::SaveDemonstration(recorded.demonstration, args.out, args.force);
+  demo::SaveDemonstration(recorded.demonstration, args.out, args.force,
+                          {args.task_file, args.config});
   // What the demo was recorded with (only its world section applies), beside the demo.
   report::WriteFileAtomically(std::filesystem::path(args.out) / "config.yaml",
                               trial::DumpTrialConfig(configured));
@@ -247,7 +248,9 @@ void RunRun(const RunArgs& args) {
   if (args.condition_given) options.condition = tasks::ConditionFromString(args.condition);
   if (args.method_given) options.method = trial::MethodFromString(args.method);
   options.keep_frames = args.video;
-  config::OutputDir out(args.out, args.force);
+  // The demo, the config and the task file are inputs: --force never replaces a folder that
+  // holds one (config/output_dir.h).
+  config::OutputDir out(args.out, args.force, {args.demo, args.config, args.task_file});
   if (args.record) {
     options.record_dir = out.Path("recording");
     options.record_demo_path = std::filesystem::absolute(args.demo).string();

@@ -36,7 +36,8 @@ void Write(const char* function, const std::string& path, const cv::Mat& image) 
   }
   if (!ok) {
     const std::filesystem::path parent = std::filesystem::path(path).parent_path();
-    if (!parent.empty() && !std::filesystem::is_directory(parent)) {
+    std::error_code ec;  // The non-throwing overload: a bad path must not escape as another error.
+    if (!parent.empty() && !std::filesystem::is_directory(parent, ec)) {
       Fail(function, path, "directory '" + parent.string() + "' does not exist");
     }
     Fail(function, path, "could not write the file (permissions or disk space?)");

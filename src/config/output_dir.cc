@@ -1,42 +1,140 @@
 #include "odil/config/output_dir.h"
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
+#include <cerrno>
+#include <cstring>
+#include <fstream>
 #include <system_error>
 
+#include "odil/config/user_path.h"
 #include "odil/config/yaml_node.h"
 
 namespace odil::config {
 
 namespace fs = std::filesystem;
 
-OutputDir::OutputDir(const fs::path& target, bool force) : target_(target), force_(force) {
+namespace {
+
+// The path with links and `..` resolved as far as it exists (never throws).
+fs::path Resolved(const fs::path& p) {
+  std::error_code ec;
+  fs::path r = fs::weakly_canonical(fs::absolute(p, ec), ec);
+  return ec ? fs::absolute(p, ec).lexically_normal() : r;
+}
+
+// True if `inner` is `outer` or lies below it (both resolved).
+bool Within(const fs::path& inner, const fs::path& outer) {
+  auto i = inner.begin();
+  for (auto o = outer.begin(); o != outer.end(); ++o, ++i) {
+    if (o->empty()) continue;  // A trailing separator.
+    if (i == inner.end() || *i != *o) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+OutputDir::OutputDir(const fs::path& target, bool force, const std::vector<fs::path>& inputs)
+    : target_(target), force_(force) {
   if (target.empty()) throw ConfigError("output folder: empty path");
   std::error_code ec;
   target_ = fs::absolute(target, ec);
   if (ec) throw ConfigError(target.string() + ": invalid output path");
   if (target_.filename().empty()) target_ = target_.parent_path();  // Trailing slash.
-  if (fs::exists(target_, ec)) {
-    if (!fs::is_directory(target_, ec)) {
-      throw ConfigError(target.string() + ": exists and is not a folder (refusing to replace it)");
-    }
-    if (!fs::is_empty(target_, ec) && !force_) {
-      throw ConfigError(target.string() +
-                        ": folder exists and is not empty (use --force to replace it)");
-    }
+  const PathStatus status = InspectPath(target_);
+  if (status.kind == PathKind::kUnreadable) {
+    throw ConfigError(ShownText(target.string()) +
+                      ": cannot use as an output folder: " + status.error);
   }
   const fs::path parent = target_.parent_path();
-  if (!fs::exists(parent, ec)) {
+  if (!PathExists(parent)) {
     fs::create_directories(parent, ec);
     if (ec) throw ConfigError(target.string() + ": cannot create parent folder: " + ec.message());
   }
   if (access(parent.c_str(), W_OK) != 0) {
     throw ConfigError(target.string() + ": parent folder is not writable");
   }
-  staging_ = parent / ("." + target_.filename().string() + ".partial-" + std::to_string(getpid()));
-  fs::remove_all(staging_, ec);
-  fs::create_directories(staging_, ec);
-  if (ec) throw ConfigError(target.string() + ": cannot create a folder here: " + ec.message());
+  // Locked before the checks below, so that a second command cannot pass them while the first
+  // is writing.
+  Lock(target);
+  try {
+    if (status.kind != PathKind::kMissing) {
+      if (status.kind != PathKind::kDirectory) {
+        throw ConfigError(target.string() +
+                          ": exists and is not a folder (refusing to replace it)");
+      }
+      if (!fs::is_empty(target_, ec)) {
+        const fs::path resolved_target = Resolved(target_);
+        for (const fs::path& input : inputs) {
+          if (input.empty()) continue;
+          const fs::path resolved_input = Resolved(input);
+          const bool holds = Within(resolved_input, resolved_target);
+          if (holds || Within(resolved_target, resolved_input)) {
+            throw ConfigError(target.string() + ": refusing to replace this folder: it " +
+                              (holds ? "holds" : "lies inside") + " this command's input " +
+                              input.string() + " (choose another output folder)");
+          }
+        }
+        if (!force_) {
+          throw ConfigError(target.string() +
+                            ": folder exists and is not empty (use --force to replace it)");
+        }
+      }
+    }
+    staging_ =
+        parent / ("." + target_.filename().string() + ".partial-" + std::to_string(getpid()));
+    fs::remove_all(staging_, ec);
+    fs::create_directories(staging_, ec);
+    if (ec) throw ConfigError(target.string() + ": cannot create a folder here: " + ec.message());
+  } catch (...) {
+    Unlock();  // The destructor does not run for a constructor that throws.
+    throw;
+  }
+}
+
+void OutputDir::Lock(const fs::path& shown) {
+  lock_path_ = target_.parent_path() / ("." + target_.filename().string() + ".lock");
+  // A lock file that another command unlinked between our open and our flock is not the lock:
+  // retry on the file that is now at the path (at most a few times: each retry means another
+  // command finished in between).
+  for (int attempt = 0; attempt < 5; ++attempt) {
+    const int fd = ::open(lock_path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd < 0) {
+      throw ConfigError(shown.string() + ": cannot create the lock file " + lock_path_.string() +
+                        ": " + std::strerror(errno));
+    }
+    if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+      const int err = errno;
+      std::string holder;
+      std::ifstream(lock_path_) >> holder;
+      ::close(fd);
+      if (err == EWOULDBLOCK) {
+        throw ConfigError(shown.string() + ": another odil command" +
+                          (holder.empty() ? "" : " (process " + holder + ")") +
+                          " is writing this folder; wait for it to finish or choose another "
+                          "output folder");
+      }
+      throw ConfigError(shown.string() + ": cannot lock " + lock_path_.string() + ": " +
+                        std::strerror(err));
+    }
+    struct stat held {
+    }, now{};
+    if (::fstat(fd, &held) == 0 && ::stat(lock_path_.c_str(), &now) == 0 &&
+        held.st_ino == now.st_ino && held.st_dev == now.st_dev) {
+      const std::string pid = std::to_string(::getpid()) + "\n";
+      if (::ftruncate(fd, 0) == 0) {
+        (void)!::write(fd, pid.data(), pid.size());
+      }
+      lock_fd_ = fd;
+      return;
+    }
+    ::close(fd);
+  }
+  throw ConfigError(shown.string() + ": could not lock the output folder (it kept changing)");
 }
 
 OutputDir::~OutputDir() {
@@ -44,6 +142,14 @@ OutputDir::~OutputDir() {
     std::error_code ec;
     fs::remove_all(staging_, ec);
   }
+  Unlock();
+}
+
+void OutputDir::Unlock() {
+  if (lock_fd_ < 0) return;
+  ::unlink(lock_path_.c_str());  // Before the unlock: a command that opened it retries.
+  ::close(lock_fd_);
+  lock_fd_ = -1;
 }
 
 void OutputDir::Commit() {

@@ -1,5 +1,7 @@
 #include "odil/config/yaml_node.h"
 
+#include "odil/config/user_path.h"
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -12,12 +14,17 @@ namespace odil::config {
 YamlNode YamlNode::LoadFile(const std::string& path) {
   // A folder opens as an empty stream (every field would then be "missing"), and a device or
   // FIFO such as /dev/zero or /dev/stdin would never end: only regular files are read.
-  std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) {
-    throw ConfigError(path + ": is a folder, not a YAML file");
-  }
-  if (std::filesystem::exists(path, ec) && !std::filesystem::is_regular_file(path, ec)) {
-    throw ConfigError(path + ": not a regular file (a device, FIFO or socket?)");
+  const PathStatus status = InspectPath(path);
+  switch (status.kind) {
+    case PathKind::kDirectory:
+      throw ConfigError(ShownText(path) + ": is a folder, not a YAML file");
+    case PathKind::kOther:
+      throw ConfigError(ShownText(path) + ": not a regular file (a device, FIFO or socket?)");
+    case PathKind::kUnreadable:
+      throw ConfigError(ShownText(path) + ": cannot be inspected: " + status.error);
+    case PathKind::kMissing:
+    case PathKind::kRegularFile:
+      break;  // A missing file is said by the open below.
   }
   std::ifstream in(path);
   if (!in) throw ConfigError(path + ": cannot open file (missing or unreadable)");

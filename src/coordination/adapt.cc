@@ -1101,7 +1101,6 @@ kinematics::IkOptions DefaultTrackingIkOptions() {
   kinematics::IkOptions ik;
   ik.position_tolerance_m = 1e-7;
   ik.rotation_tolerance_rad = 1e-7;
-  ik.budget_clock = kinematics::IkBudgetClock::kThreadCpu;
   ik.max_restarts = 5;
   return ik;
 }

@@ -581,9 +581,11 @@ JointTrajectory ReadTrajectoryCsv(const std::string& path) {
 
 }  // namespace
 
-void SaveDemonstration(const Demonstration& demo, const fs::path& dir, bool force) {
+void SaveDemonstration(const Demonstration& demo, const fs::path& dir, bool force,
+                       const std::vector<fs::path>& inputs) {
   CheckSavable(demo, dir);
-  config::OutputDir out(dir, force);  // Refuses a non-empty `dir` before anything is written.
+  // Refuses a non-empty `dir` (or one holding an input) before anything is written.
+  config::OutputDir out(dir, force, inputs);
   std::array<double, 2> depth_units_per_m{};
   try {
     for (int c = 0; c < 2; ++c) {

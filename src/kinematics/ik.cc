@@ -1,7 +1,6 @@
 #include "odil/kinematics/ik.h"
 
 #include <nlopt.h>
-#include <time.h>
 
 #include <Eigen/Cholesky>
 #include <chrono>
@@ -26,8 +25,8 @@ const char* ToString(IkStatus status) {
       return "unreachable";
     case IkStatus::kNoSolution:
       return "no_solution";
-    case IkStatus::kTimeout:
-      return "timeout";
+    case IkStatus::kBudgetExhausted:
+      return "budget_exhausted";
     case IkStatus::kInvalidInput:
       return "invalid_input";
   }
@@ -38,12 +37,7 @@ void IkOptions::Validate() const {
   auto fail = [](const std::string& what) {
     throw std::invalid_argument("kinematics::IkOptions: " + what);
   };
-  if (budget_clock != IkBudgetClock::kWall && budget_clock != IkBudgetClock::kThreadCpu) {
-    fail("budget_clock must be kWall or kThreadCpu");
-  }
-  if (!(std::isfinite(timeout_s) && timeout_s > 0.0 && timeout_s <= 60.0)) {
-    fail("timeout_s must be within (0, 60] s");
-  }
+  if (max_iterations < 1) fail("max_iterations must be >= 1");
   if (!(position_tolerance_m > 0.0 && position_tolerance_m < 0.1)) {
     fail("position_tolerance_m must be within (0, 0.1) m");
   }
@@ -67,12 +61,6 @@ using Matrix67 = Eigen::Matrix<double, 6, kArmDof>;
 using Vector6 = Eigen::Matrix<double, 6, 1>;
 using Matrix7 = Eigen::Matrix<double, kArmDof, kArmDof>;
 
-double ThreadCpuSeconds() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
-}
-
 // Uniform doubles in [0, 1) from a 64-bit generator: the top 53 bits, so the sequence is the
 // same with every standard library (std::uniform_real_distribution's is not specified).
 double Uniform01(std::uint64_t* state) {
@@ -84,19 +72,15 @@ double Uniform01(std::uint64_t* state) {
   return static_cast<double>(z >> 11) * 0x1.0p-53;
 }
 
-// Everything one Solve needs: the target, the tolerances, the clock and the counters.
+// Everything one Solve needs: the target, the tolerances, the budget and the counters.
 class Problem {
  public:
-  Problem(const ArmModel& model, const geometry::Pose& X_RE_target, const IkOptions& options,
-          Clock::time_point deadline)
+  Problem(const ArmModel& model, const geometry::Pose& X_RE_target, const IkOptions& options)
       : model_(model),
         options_(options),
         R_target_(X_RE_target.rotation_matrix()),
         p_target_(X_RE_target.translation()),
-        w_(options.rotation_weight_m),
-        deadline_(deadline),
-        cpu_start_s_(options.budget_clock == IkBudgetClock::kThreadCpu ? ThreadCpuSeconds() : 0.0) {
-  }
+        w_(options.rotation_weight_m) {}
 
   // Weighted residual r (6-DoF: [Δp; w Log(R R*ᵀ)]; 4-DoF: [Δp; w e_yaw; 0; 0]), its Jacobian
   // and whether q meets the tolerances.
@@ -159,23 +143,8 @@ class Problem {
     return e.position_m <= options_.position_tolerance_m &&
            e.rotation_rad <= options_.rotation_tolerance_rad;
   }
-  // Checked every iteration, so it reads only the (cheap) wall clock; with a CPU-time budget
-  // the thread's CPU clock (a system call) is read only when the wall deadline passes, and the
-  // deadline is moved by the time the thread spent descheduled.
-  bool TimedOut() {
-    if (timed_out_) return true;
-    if (Clock::now() < deadline_) return false;
-    if (options_.budget_clock == IkBudgetClock::kThreadCpu) {
-      const double left = options_.timeout_s - (ThreadCpuSeconds() - cpu_start_s_);
-      if (left > 0.0) {
-        deadline_ = Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                                       std::chrono::duration<double>(left));
-        return false;
-      }
-    }
-    timed_out_ = true;
-    return true;
-  }
+  // The work budget, counted in `iterations` (never in time: see the header).
+  bool BudgetSpent() const { return iterations >= options_.max_iterations; }
   // Weighted cost of an error, to rank failed attempts.
   double Cost(const TaskError& e) const {
     return e.position_m * e.position_m + w_ * w_ * e.rotation_rad * e.rotation_rad;
@@ -203,9 +172,6 @@ class Problem {
   Eigen::Matrix3d R_target_;
   Eigen::Vector3d p_target_;
   double w_;
-  Clock::time_point deadline_;
-  double cpu_start_s_;
-  bool timed_out_ = false;
 };
 
 // (a) Levenberg-Marquardt on the weighted residual, clamping every step to the joint limits.
@@ -233,7 +199,7 @@ bool Newton(Problem& problem, int max_iterations, ArmJoints* q, double* cost_out
   double lambda = kInitialDamping;
   for (int it = 0; it < max_iterations; ++it) {
     ++problem.iterations;
-    if (problem.TimedOut()) return false;
+    if (problem.BudgetSpent()) return false;
     const Matrix7 A = Jr.transpose() * Jr + lambda * Matrix7::Identity();
     ArmJoints dq = A.ldlt().solve(-Jr.transpose() * r);
     const double step = dq.cwiseAbs().maxCoeff();
@@ -289,7 +255,7 @@ double SqpObjective(unsigned n, const double* x, double* grad, void* data) {
     ctx->solved = true;
     ctx->q_solved = q;
     nlopt_force_stop(ctx->opt);
-  } else if (problem.TimedOut()) {
+  } else if (problem.BudgetSpent()) {
     nlopt_force_stop(ctx->opt);
   }
   return f;
@@ -310,7 +276,7 @@ bool Sqp(Problem& problem, ArmJoints* q) {
   nlopt_set_upper_bounds(ctx.opt, upper.data());
   nlopt_set_min_objective(ctx.opt, &SqpObjective, &ctx);
   nlopt_set_maxeval(ctx.opt, options.sqp_max_evaluations);
-  // No nlopt_set_maxtime: the objective stops SLSQP on the budget (which may be CPU time).
+  // No nlopt_set_maxtime: the objective stops SLSQP when the work budget is spent.
   // Relative-change stops far below the tolerances (the objective is ~1e-10 m² there), so
   // that SLSQP ends on maxeval, success or a true stall.
   nlopt_set_ftol_abs(ctx.opt, 1e-16);
@@ -367,12 +333,10 @@ IkResult IkSolver::Solve(const geometry::Pose& X_RE_target, const ArmJoints& q_s
     return finish(IkStatus::kUnreachable, os.str());
   }
 
-  const auto budget =
-      std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(options.timeout_s));
-  Problem problem(model_, X_RE_target, options, start + budget);
+  Problem problem(model_, X_RE_target, options);
   std::uint64_t rng = options.seed;
   ArmJoints q_start = result.q;
-  bool timed_out = false;
+  bool exhausted = false;
   for (int attempt = 0; attempt <= options.max_restarts; ++attempt) {
     if (attempt > 0) q_start = RandomConfiguration(model_, &rng);
     result.attempts = attempt + 1;
@@ -385,9 +349,9 @@ IkResult IkSolver::Solve(const geometry::Pose& X_RE_target, const ArmJoints& q_s
     // treats the limits as constraints, so it takes over from there. From further away a
     // fresh start is cheaper than SQP (measured, docs/kinematics.md).
     const double handoff = options.sqp_handoff_error_m;
-    if (!solved && !problem.TimedOut() && newton_cost < handoff * handoff) {
+    if (!solved && !problem.BudgetSpent() && newton_cost < handoff * handoff) {
       solved = Sqp(problem, &q);
-      if (!solved && !problem.TimedOut() && options.polish_iterations > 0) {
+      if (!solved && !problem.BudgetSpent() && options.polish_iterations > 0) {
         double polish_cost = 0.0;
         solved = Newton(problem, options.polish_iterations, &q, &polish_cost);
       }
@@ -400,8 +364,8 @@ IkResult IkSolver::Solve(const geometry::Pose& X_RE_target, const ArmJoints& q_s
       result.iterations = problem.iterations;
       return finish(IkStatus::kSuccess, "");
     }
-    if (problem.TimedOut()) {
-      timed_out = true;
+    if (problem.BudgetSpent()) {
+      exhausted = true;
       break;
     }
   }
@@ -412,10 +376,14 @@ IkResult IkSolver::Solve(const geometry::Pose& X_RE_target, const ArmJoints& q_s
     result.rotation_error_rad = problem.best_error.rotation_rad;
   }
   std::ostringstream os;
-  os << (timed_out ? "timed out after " : "no solution after ") << result.attempts
-     << " attempt(s); best error " << result.position_error_m << " m, " << result.rotation_error_rad
-     << " rad";
-  return finish(timed_out ? IkStatus::kTimeout : IkStatus::kNoSolution, os.str());
+  if (exhausted) {
+    os << "budget exhausted (" << options.max_iterations << " iterations) after ";
+  } else {
+    os << "no solution after ";
+  }
+  os << result.attempts << " attempt(s); best error " << result.position_error_m << " m, "
+     << result.rotation_error_rad << " rad";
+  return finish(exhausted ? IkStatus::kBudgetExhausted : IkStatus::kNoSolution, os.str());
 }
 
 }  // namespace odil::kinematics

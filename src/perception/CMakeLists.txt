@@ -18,6 +18,9 @@ endif()
 # XFeat's backbone runs through OpenCV DNN (issue 8); only perception needs the dnn module.
 find_package(OpenCV REQUIRED COMPONENTS dnn)
 target_link_libraries(odil_perception PRIVATE opencv_dnn)
+# OpenMP's API, to run Open3D on one thread (random_seed.h: deterministic sums).
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+target_link_libraries(odil_perception PRIVATE OpenMP::OpenMP_CXX)
 # The ONNX reference test runs tests/reference/run_onnx.js from the source tree.
 if(TARGET perception_test)
   target_compile_definitions(perception_test PRIVATE ODIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -22,6 +22,7 @@
 
 #include "odil/camera/point_cloud.h"
 #include "odil/geometry/ransac.h"
+#include "odil/perception/random_seed.h"
 #include "open3d_convert.h"
 
 namespace odil::perception {
@@ -390,6 +391,7 @@ const char* ToString(HypothesisSource source) {
 GlobalRegistration::GlobalRegistration(const camera::RgbdFrame& demo, const cv::Mat& demo_mask,
                                        GlobalRegistrationOptions options)
     : impl_(std::make_unique<Impl>()) {
+  UseOneLibraryThread();  // Deterministic sums (random_seed.h).
   options.Validate();
   impl_->options = std::move(options);
   const GlobalRegistrationOptions& o = impl_->options;
@@ -509,6 +511,7 @@ DepthComparison CompareWithLiveDepth(const O3dCloud& demo_Cg, const geometry::Po
 
 RegistrationResult GlobalRegistration::Register(const camera::RgbdFrame& live,
                                                 const cv::Mat& live_mask) const {
+  UseOneLibraryThread();  // Deterministic sums (random_seed.h).
   Stopwatch total;
   const GlobalRegistrationOptions& o = impl_->options;
   RegistrationResult r;
@@ -563,6 +566,10 @@ RegistrationResult GlobalRegistration::Register(const camera::RgbdFrame& live,
     fgr.maximum_correspondence_distance_ = o.fgr_max_correspondence_m;
     fgr.iteration_number_ = o.fgr_iterations;
     try {
+      // FGR's tuple test samples from Open3D's global engine: seeded here, the hypothesis is a
+      // function of the two clouds alone (random_seed.h).
+      constexpr std::uint32_t kFgrSeed = 0x46475221;  // "FGR!"
+      SeedOpen3dEngine(kFgrSeed);
       const reg::RegistrationResult g = reg::FastGlobalRegistrationBasedOnFeatureMatching(
           *impl_->demo_coarse, *target_coarse, *impl_->demo_fpfh, *target_fpfh, fgr);
       global.emplace_back(HypothesisSource::kFgr, g.transformation_);

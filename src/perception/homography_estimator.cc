@@ -17,6 +17,7 @@
 #include "odil/geometry/check.h"
 #include "odil/geometry/kabsch.h"
 #include "odil/geometry/so3.h"
+#include "odil/perception/random_seed.h"
 #include "odil/perception/wrist_pose_estimator.h"
 
 namespace odil::perception {
@@ -344,6 +345,7 @@ HomographyEstimator::HomographyEstimator(const camera::RgbdFrame& bottleneck,
                                          std::unique_ptr<FeatureExtractor> extractor,
                                          std::unique_ptr<Matcher> matcher)
     : options_(options), extractor_(std::move(extractor)), matcher_(std::move(matcher)) {
+  UseOneLibraryThread();  // Deterministic OpenCV (random_seed.h).
   ODIL_CHECK(extractor_ != nullptr, "HomographyEstimator: null feature extractor");
   ODIL_CHECK(matcher_ != nullptr, "HomographyEstimator: null matcher");
   options_.Validate();

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "odil/camera/point_cloud.h"
+#include "odil/perception/random_seed.h"
 
 namespace odil::perception::internal {
 
@@ -84,6 +85,10 @@ inline std::optional<std::pair<Plane, double>> FitDominantPlane(
   Eigen::Vector4d model;
   std::vector<std::size_t> inliers;
   try {
+    // SegmentPlane samples from Open3D's global engine: seeded here, the plane is a function
+    // of the points alone (random_seed.h).
+    constexpr std::uint32_t kSegmentPlaneSeed = 0x504c4e45;  // "PLNE"
+    SeedOpen3dEngine(kSegmentPlaneSeed);
     std::tie(model, inliers) = sample.SegmentPlane(params.distance_m, 3, params.iterations);
   } catch (const std::exception&) {
     return std::nullopt;  // Open3D throws on degenerate input.

@@ -14,6 +14,7 @@
 
 #include "odil/camera/intrinsics.h"
 #include "odil/camera/point_cloud.h"
+#include "odil/perception/random_seed.h"
 #include "open3d_convert.h"
 
 namespace odil::perception {
@@ -525,6 +526,7 @@ SegmentationResult GivenMaskSegmenter::Segment(const camera::RgbdFrame& live) {
 ClusterSegmenter::ClusterSegmenter(const camera::RgbdFrame& demo, const cv::Mat& demo_mask,
                                    ClusterSegmenterOptions options)
     : options_(std::move(options)) {
+  UseOneLibraryThread();  // Deterministic Open3D (random_seed.h).
   options_.Validate();
   std::string why;
   if (!camera::ValidateFrame(demo, &why)) {
@@ -553,6 +555,7 @@ ClusterSegmenter::ClusterSegmenter(const camera::RgbdFrame& demo, const cv::Mat&
 }
 
 SegmentationResult ClusterSegmenter::Segment(const camera::RgbdFrame& live) {
+  UseOneLibraryThread();  // Deterministic Open3D (random_seed.h).
   Stopwatch total;
   SegmentationResult r;
   std::string why;

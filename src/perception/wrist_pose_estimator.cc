@@ -14,6 +14,7 @@
 #include "odil/camera/intrinsics.h"
 #include "odil/geometry/check.h"
 #include "odil/geometry/so3.h"
+#include "odil/perception/random_seed.h"
 
 namespace odil::perception {
 namespace {
@@ -166,6 +167,7 @@ WristPoseEstimator::WristPoseEstimator(const camera::RgbdFrame& bottleneck,
                                        std::unique_ptr<FeatureExtractor> extractor,
                                        std::unique_ptr<Matcher> matcher)
     : options_(options), extractor_(std::move(extractor)), matcher_(std::move(matcher)) {
+  UseOneLibraryThread();  // Deterministic OpenCV (random_seed.h).
   ODIL_CHECK(extractor_ != nullptr, "WristPoseEstimator: null feature extractor");
   ODIL_CHECK(matcher_ != nullptr, "WristPoseEstimator: null matcher");
   options_.Validate();

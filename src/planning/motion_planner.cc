@@ -2,7 +2,7 @@
 
 #include <ompl/base/goals/GoalState.h>
 #include <ompl/base/spaces/RealVectorStateSpace.h>
-#include <ompl/geometric/PathSimplifier.h>
+#include <ompl/datastructures/NearestNeighborsLinear.h>
 #include <ompl/geometric/SimpleSetup.h>
 #include <ompl/geometric/planners/rrt/RRTConnect.h>
 #include <ompl/util/Console.h>
@@ -32,8 +32,8 @@ const char* ToString(PlanStatus status) {
       return "invalid goal";
     case PlanStatus::kNoIkSolution:
       return "no collision-free IK solution";
-    case PlanStatus::kTimeout:
-      return "timeout";
+    case PlanStatus::kBudgetExhausted:
+      return "budget exhausted";
     case PlanStatus::kTimeParametrizationFailed:
       return "time parametrisation failed";
     case PlanStatus::kInvalidInput:
@@ -46,7 +46,8 @@ void PlannerOptions::Validate() const {
   auto require = [](bool ok, const char* what) {
     if (!ok) throw std::invalid_argument(std::string("planner options: ") + what);
   };
-  require(timeout_s > 0.0 && timeout_s <= 60.0, "timeout_s must be within (0, 60] s");
+  require(max_iterations >= 1 && max_iterations <= 1000000,
+          "max_iterations must be within 1..1000000");
   require(check_resolution_rad > 0.0 && check_resolution_rad <= 0.1,
           "check_resolution_rad must be within (0, 0.1] rad");
   require(ik_attempts >= 1 && ik_attempts <= 100, "ik_attempts must be within 1..100");
@@ -100,6 +101,45 @@ double Seconds(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
+// OMPL's random engines draw their seeds from one process-wide sequence (ompl::RNG::setSeed
+// takes effect only before the first engine exists), so a plan would depend on how many
+// engines the process made before it. The planner's sampler and RRTConnect's own engine get
+// the plan's seed instead; the nearest-neighbour structure is the exact, RNG-free linear one
+// (OMPL's default GNAT picks random pivots), and the path is shortcut by our own deterministic
+// pass rather than OMPL's randomised simplifier.
+class SeededSampler : public ob::RealVectorStateSampler {
+ public:
+  SeededSampler(const ob::StateSpace* space, std::uint_fast32_t seed)
+      : ob::RealVectorStateSampler(space) {
+    rng_.setLocalSeed(seed);
+  }
+};
+
+class SeededRrtConnect : public og::RRTConnect {
+ public:
+  SeededRrtConnect(const ob::SpaceInformationPtr& si, std::uint_fast32_t seed)
+      : og::RRTConnect(si) {
+    rng_.setLocalSeed(seed);
+  }
+};
+
+// Greedy shortcutting: from each kept waypoint, jump to the furthest later one whose straight
+// segment is valid (the first pass of "shortcut to the furthest visible vertex"; no sampling).
+std::vector<ArmJoints> Shortcut(
+    const std::vector<ArmJoints>& path,
+    const std::function<bool(const ArmJoints&, const ArmJoints&)>& segment_valid) {
+  if (path.size() <= 2) return path;
+  std::vector<ArmJoints> out = {path.front()};
+  std::size_t i = 0;
+  while (i + 1 < path.size()) {
+    std::size_t j = path.size() - 1;
+    while (j > i + 1 && !segment_valid(path[i], path[j])) --j;
+    out.push_back(path[j]);
+    i = j;
+  }
+  return out;
+}
+
 }  // namespace
 
 PlanResult MotionPlanner::PlanToConfiguration(Arm arm, const ArmJoints& q_start,
@@ -132,7 +172,9 @@ PlanResult MotionPlanner::PlanToConfiguration(Arm arm, const ArmJoints& q_start,
     result.waypoints = {q_start, q_goal};  // The straight line is free: no sampling needed.
   } else {
     ompl::msg::setLogLevel(ompl::msg::LOG_WARN);
-    ompl::RNG::setSeed(static_cast<std::uint_fast32_t>(options.seed + 1));
+    // A 32-bit seed from the 64-bit one (both halves count); 0 is avoided, OMPL reserves it.
+    const auto seed32 =
+        static_cast<std::uint_fast32_t>(((options.seed ^ (options.seed >> 32)) & 0xffffffffu) | 1u);
     auto space = std::make_shared<ob::RealVectorStateSpace>(kArmDof);
     ob::RealVectorBounds bounds(kArmDof);
     for (int i = 0; i < kArmDof; ++i) {
@@ -140,6 +182,9 @@ PlanResult MotionPlanner::PlanToConfiguration(Arm arm, const ArmJoints& q_start,
       bounds.setHigh(i, model.upper_limits()[i]);
     }
     space->setBounds(bounds);
+    space->setStateSamplerAllocator([seed32](const ob::StateSpace* s) -> ob::StateSamplerPtr {
+      return std::make_shared<SeededSampler>(s, seed32);
+    });
     og::SimpleSetup setup(space);
     setup.setStateValidityChecker(
         [this, arm, q_other](const ob::State* s) { return Valid(arm, FromState(s), q_other); });
@@ -150,22 +195,33 @@ PlanResult MotionPlanner::PlanToConfiguration(Arm arm, const ArmJoints& q_start,
     ToState(q_start, start.get());
     ToState(q_goal, goal.get());
     setup.setStartAndGoalStates(start, goal);
-    setup.setPlanner(std::make_shared<og::RRTConnect>(setup.getSpaceInformation()));
-    const ob::PlannerStatus status = setup.solve(options.timeout_s);
+    auto planner = std::make_shared<SeededRrtConnect>(setup.getSpaceInformation(), seed32);
+    planner->setNearestNeighbors<ompl::NearestNeighborsLinear>();
+    setup.setPlanner(planner);
+    // The budget counts the planner's loop iterations (one evaluation of the termination
+    // condition each), never time: the plan is the same on any machine under any load.
+    int iterations = 0;
+    const ob::PlannerTerminationCondition budget(
+        [&iterations, &options] { return ++iterations > options.max_iterations; });
+    const ob::PlannerStatus status = setup.solve(budget);
+    result.iterations = iterations;
     if (status != ob::PlannerStatus::EXACT_SOLUTION) {
-      result.status = PlanStatus::kTimeout;
-      result.message = std::string("no exact path within ") + std::to_string(options.timeout_s) +
-                       " s (OMPL: " + status.asString() + ")";
+      result.status = PlanStatus::kBudgetExhausted;
+      result.message = "budget exhausted: no exact path within " +
+                       std::to_string(options.max_iterations) +
+                       " RRTConnect iterations (OMPL: " + status.asString() + ")";
       result.planning_time_s = Seconds(t0);
       return result;
     }
-    setup.simplifySolution(std::max(0.05, 0.25 * options.timeout_s));
     const og::PathGeometric& path = setup.getSolutionPath();
-    for (std::size_t i = 0; i < path.getStateCount(); ++i) {
-      result.waypoints.push_back(FromState(path.getState(i)));
-    }
-    result.waypoints.front() = q_start;  // Exact endpoints.
-    result.waypoints.back() = q_goal;
+    std::vector<ArmJoints> raw;
+    for (std::size_t i = 0; i < path.getStateCount(); ++i)
+      raw.push_back(FromState(path.getState(i)));
+    raw.front() = q_start;  // Exact endpoints.
+    raw.back() = q_goal;
+    result.waypoints = Shortcut(raw, [&](const ArmJoints& a, const ArmJoints& b) {
+      return SegmentValid(arm, a, b, q_other, options.check_resolution_rad);
+    });
   }
   std::vector<Eigen::VectorXd> waypoints(result.waypoints.begin(), result.waypoints.end());
   TotgOptions totg = options.totg;

@@ -5,6 +5,7 @@
 #include <set>
 #include <sstream>
 
+#include "odil/config/user_path.h"
 #include "odil/config/yaml_node.h"
 #include "odil/robot/description.h"
 
@@ -39,12 +40,16 @@ namespace {
 
 std::string ReadText(const std::string& path, const YamlNode& where) {
   // Only regular files: a folder reads as empty and a device or FIFO (/dev/zero) never ends.
-  std::error_code ec;
-  if (std::filesystem::exists(path, ec) && !std::filesystem::is_regular_file(path, ec)) {
-    where.Fail("'" + path + "' is not a regular file (a folder, device or FIFO?)");
+  const config::PathStatus status = config::InspectPath(path);
+  if (status.kind == config::PathKind::kDirectory || status.kind == config::PathKind::kOther) {
+    where.Fail("'" + config::ShownText(path) +
+               "' is not a regular file (a folder, device or FIFO?)");
+  }
+  if (status.kind == config::PathKind::kUnreadable) {
+    where.Fail("'" + config::ShownText(path) + "' cannot be inspected: " + status.error);
   }
   std::ifstream in(path);
-  if (!in) where.Fail("cannot read file '" + path + "'");
+  if (!in) where.Fail("cannot read file '" + config::ShownText(path) + "'");
   std::stringstream s;
   s << in.rdbuf();
   return s.str();
@@ -102,9 +107,9 @@ std::string Resolve(const std::string& path, const std::string& relative_to_file
   const fs::path p(path);
   if (p.is_absolute()) return p.string();
   const fs::path beside = fs::path(relative_to_file).parent_path() / p;
-  if (fs::exists(beside)) return beside.string();
+  if (config::PathExists(beside)) return beside.string();
   const fs::path in_assets = fs::path(robot::AssetDir()) / p;
-  if (fs::exists(in_assets)) return in_assets.string();
+  if (config::PathExists(in_assets)) return in_assets.string();
   return beside.string();  // Fails later with this name in the message.
 }
 
@@ -150,15 +155,16 @@ SceneDescription LoadScene(const std::string& name_or_path) {
                                fs::path(name_or_path).extension() == ".yaml";
   if (!looks_like_path) {
     path = (fs::path(robot::AssetDir()) / "scenes" / (name_or_path + ".yaml")).string();
-    if (!fs::exists(path)) {
+    if (!config::PathExists(path)) {
       std::string known;
       for (const auto& n : BuiltinSceneNames()) known += (known.empty() ? "" : ", ") + n;
-      throw ConfigError("unknown scene '" + name_or_path + "' (built-in scenes: " + known +
-                        "; or give a path to a scene .yaml file)");
+      throw ConfigError("unknown scene '" + config::ShownText(name_or_path) +
+                        "' (built-in scenes: " + known + "; or give a path to a scene .yaml file)");
     }
-  } else if (!fs::exists(path)) {
-    throw ConfigError(path + ": scene file not found");
+  } else if (config::InspectPath(path).kind == config::PathKind::kMissing) {
+    throw ConfigError(config::ShownText(path) + ": scene file not found");
   }
+  config::RequireRegularFile(path, "scene file");
   const YamlNode root = YamlNode::LoadFile(path);
   root.CheckKeys({"name", "description", "table", "background", "lights", "global_camera",
                   "objects"});

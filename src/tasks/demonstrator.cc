@@ -75,10 +75,10 @@ class Runner {
       gripper_[a].force_n = world_.robot_description().arms[a].gripper.finger_max_force_n;
     }
     // Near-seed IK only: no random restarts, which could land on another branch mid-line; a
-    // generous budget because the machine may be loaded (the result does not depend on it).
+    // generous work budget (near-seed solves take a few iterations).
     ik_.mode = kinematics::IkMode::k6Dof;
     ik_.max_restarts = 0;
-    ik_.timeout_s = 0.2;
+    ik_.max_iterations = 200000;
   }
 
   const kinematics::ArmModel& model(Arm arm) const { return models_[robot::Index(arm)]; }

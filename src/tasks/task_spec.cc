@@ -7,6 +7,7 @@
 #include <set>
 #include <sstream>
 
+#include "odil/config/user_path.h"
 #include "odil/config/yaml_node.h"
 #include "odil/robot/description.h"
 
@@ -42,9 +43,9 @@ std::string Resolve(const std::string& path, const std::string& relative_to_file
   const fs::path p(path);
   if (p.is_absolute()) return p.string();
   const fs::path beside = fs::path(relative_to_file).parent_path() / p;
-  if (fs::exists(beside)) return beside.string();
+  if (config::PathExists(beside)) return beside.string();
   const fs::path in_assets = fs::path(robot::AssetDir()) / p;
-  if (fs::exists(in_assets)) return in_assets.string();
+  if (config::PathExists(in_assets)) return in_assets.string();
   return beside.string();  // Fails later with this name in the message.
 }
 
@@ -255,13 +256,14 @@ TaskSpec LoadTask(const std::string& name_or_path) {
       name_or_path.find('/') != std::string::npos || fs::path(name_or_path).extension() == ".yaml";
   if (!looks_like_path) {
     path = (fs::path(robot::AssetDir()) / "tasks" / (name_or_path + ".yaml")).string();
-    if (!fs::exists(path)) {
+    if (!config::PathExists(path)) {
       std::string known;
       for (const auto& n : BuiltinTaskNames()) known += (known.empty() ? "" : ", ") + n;
-      throw ConfigError("unknown task '" + name_or_path + "' (built-in tasks: " + known +
-                        "; or give a path to a task .yaml file)");
+      throw ConfigError("unknown task '" + config::ShownText(name_or_path) +
+                        "' (built-in tasks: " + known + "; or give a path to a task .yaml file)");
     }
   }
+  config::RequireRegularFile(path, "task file");
   std::ifstream in(path);
   if (!in) throw ConfigError(path + ": task file not found or unreadable");
   std::stringstream text;

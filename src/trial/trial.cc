@@ -339,9 +339,9 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
                               w != nullptr ? w->rgb.clone() : cv::Mat()});
     }
   };
-  // Open3D's generator feeds FGR's tuple sampling: seeded, a trial repeats bit for bit (and its
-  // recording plays back exactly).
-  perception::SeedLibraryRandomness(options.seed);
+  // One thread for Open3D and OpenCV: their results must not depend on scheduling, so that a
+  // trial repeats bit for bit and its recording plays back exactly (random_seed.h).
+  perception::UseOneLibraryThread();
   result.servo = servo::RunServo(*servo, *servo_robot, *servo_global, *servo_wrist, run_options);
   if (recorder) FinishRecording(*recorder, task, options, result.servo);
   const Pose X_RE_true = world->TcpPoseInRobot(arm);

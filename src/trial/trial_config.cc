@@ -186,6 +186,15 @@ class Fields {
     v = value;
   }
 
+  /// A key that older versions had: neither dumped nor listed; a file that still sets it is
+  /// refused with `why` (never silently ignored: the user meant something by it).
+  void Removed(const char* key, const char* why) {
+    if (mode_ != Mode::kLoad) return;
+    stack_.back().keys.push_back(key);
+    const config::YamlNode node = stack_.back().node[key];
+    if (node.IsDefined()) node.Fail(std::string("this key was removed: ") + why);
+  }
+
   void Flag(const char* key, bool& v) {
     Info(key, "bool", Any(), "");
     if (mode_ == Mode::kList) fields_.back().range = "true or false";
@@ -782,10 +791,9 @@ void Visit(Fields& f, servo::RoboTapServoOptions& o) {
 }
 
 void Visit(Fields& f, kinematics::IkOptions& o) {
-  f.Number("timeout_s", o.timeout_s, OpenClosed(0.0, 60.0), "s");
-  f.Enum<kinematics::IkBudgetClock>("budget_clock", o.budget_clock,
-                                    {{"wall", kinematics::IkBudgetClock::kWall},
-                                     {"thread_cpu", kinematics::IkBudgetClock::kThreadCpu}});
+  f.Removed("timeout_s", "the IK's budget counts work, not time: use max_iterations");
+  f.Removed("budget_clock", "the IK's budget counts work, not time: use max_iterations");
+  f.Integer("max_iterations", o.max_iterations, Ge(1), "Newton iterations + SLSQP evaluations");
   f.Number("position_tolerance_m", o.position_tolerance_m, Open(0.0, 0.1), "m");
   f.Number("rotation_tolerance_rad", o.rotation_tolerance_rad, Open(0.0, 1.0), "rad");
   f.Integer("max_restarts", o.max_restarts, Ge(0));
@@ -812,7 +820,8 @@ void Visit(Fields& f, planning::TotgOptions& o) {
 }
 
 void Visit(Fields& f, planning::PlannerOptions& o) {
-  f.Number("timeout_s", o.timeout_s, OpenClosed(0.0, 60.0), "s");
+  f.Removed("timeout_s", "the planner's budget counts iterations, not time: use max_iterations");
+  f.Integer("max_iterations", o.max_iterations, Closed(1, 1000000), "RRTConnect iterations");
   f.Number("check_resolution_rad", o.check_resolution_rad, OpenClosed(0.0, 0.1), "rad");
   f.Integer("ik_attempts", o.ik_attempts, Closed(1, 100));
   f.Section(

@@ -59,6 +59,31 @@ expect_fail "not empty" "$ODIL" run --demo "$DEMO" --out "$RUN" --quiet
 [ "$(ls -l "$RUN" | md5sum)" == "$before" ] || fail "run folder changed"
 expect_fail "not empty" "$ODIL" demo --task lift_rack --out "$DEMO" --quiet
 
+# --force never deletes the command's own input (issue 23): the demo as --out, or a folder that
+# holds the demo and the user's other files.
+demo_before=$(cd "$DEMO" && md5sum ./*)
+expect_fail "holds this command's input" "$ODIL" run --demo "$DEMO" --out "$DEMO" --force --quiet
+X="$WORK/x"
+mkdir -p "$X"; cp -r "$DEMO" "$X/demo"; echo "mine" > "$X/notes.txt"
+expect_fail "holds this command's input" "$ODIL" run --demo "$X/demo" --out "$X" --force --quiet
+[ "$(cd "$DEMO" && md5sum ./*)" == "$demo_before" ] || fail "the demo changed"
+[ -s "$X/notes.txt" ] && [ -s "$X/demo/demo.yaml" ] || fail "--force deleted an input's folder"
+
+# One command per output folder (issue 23): a second run into the folder a first is writing is
+# refused at once, naming the first; the first's result is whole.
+"$ODIL" run --demo "$DEMO" --out "$WORK/shared" --seed 1 --quiet > "$WORK/first.log" 2>&1 &
+first=$!
+for _ in $(seq 50); do
+  ls -a "$WORK" | grep -q '^\.shared\.lock$' && break
+  sleep 0.1
+done
+expect_fail "another odil command (process $first) is writing this folder" \
+  "$ODIL" run --demo "$DEMO" --out "$WORK/shared" --seed 2 --quiet
+wait "$first" || true
+python3 -c "import json,sys; r=json.load(open(sys.argv[1])); assert r['seed'] == 1, r['seed']" \
+  "$WORK/shared/result.json" || fail "the first run's result is not seed 1's"
+[ ! -e "$WORK/.shared.lock" ] || fail "the lock file was left behind"
+
 # Bad demo folders.
 expect_fail "does not exist" "$ODIL" run --demo "$WORK/nothing" --out "$WORK/r1" --quiet
 BAD="$WORK/bad"

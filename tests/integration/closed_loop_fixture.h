@@ -43,7 +43,7 @@ struct Bottleneck {
 inline robot::ArmJoints SolveIk(const kinematics::ArmModel& model, const Pose& X_RE,
                                 const robot::ArmJoints& seed) {
   kinematics::IkOptions options;
-  options.timeout_s = 0.5;
+  options.max_iterations = 500000;  // Set-up: generous (near-seed solves take a few).
   const kinematics::IkResult ik = kinematics::IkSolver(model).Solve(X_RE, seed, options);
   EXPECT_TRUE(ik.ok()) << "IK failed for the TCP pose at " << X_RE.translation().transpose()
                        << ": " << ik.message;

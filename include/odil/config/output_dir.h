@@ -1,10 +1,16 @@
 #pragma once
 // Output folders that never lose a user's data and never look complete when they are not:
 // results are written into a hidden staging folder beside the target and moved into place only
-// when the command succeeds (docs/design.md, "Safe failure").
+// when the command succeeds (docs/design.md, "Safe failure"). Two more rules keep a user's data:
+//   - `--force` never replaces a folder that holds, or lies inside, one of the command's own
+//     inputs (`odil run --demo D --out D --force` would have deleted the demo it read);
+//   - one command at a time per output folder: the folder is locked (flock on a hidden
+//     `.<name>.lock` beside it) from construction until the OutputDir is destroyed, and a
+//     second command is refused naming the first one's process.
 
 #include <filesystem>
 #include <string>
+#include <vector>
 
 namespace odil::config {
 
@@ -14,7 +20,11 @@ class OutputDir {
   /// `force` must be set (then it is replaced on Commit). Creates the staging folder. Throws
   /// ConfigError with a one-line message naming the path otherwise (exists and not empty,
   /// not a folder, parent not writable).
-  OutputDir(const std::filesystem::path& target, bool force);
+  /// `inputs`: files and folders the command reads (demo, recording, config, task file); a
+  /// target that equals one, holds one or lies inside one is refused when it exists and is not
+  /// empty, with or without `force`.
+  OutputDir(const std::filesystem::path& target, bool force,
+            const std::vector<std::filesystem::path>& inputs = {});
   /// Removes the staging folder if Commit() was not called (the target is left untouched).
   ~OutputDir();
   OutputDir(const OutputDir&) = delete;
@@ -30,8 +40,12 @@ class OutputDir {
   void Commit();
 
  private:
+  void Lock(const std::filesystem::path& shown);
+  void Unlock();
   std::filesystem::path target_;
   std::filesystem::path staging_;
+  std::filesystem::path lock_path_;
+  int lock_fd_ = -1;
   bool force_ = false;
   bool committed_ = false;
 };

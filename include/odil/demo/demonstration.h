@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "odil/camera/rgbd_frame.h"
 #include "odil/coordination/task_plan.h"
@@ -47,7 +48,9 @@ struct Demonstration {
 
 /// Writes `demo` as a folder at `dir` (staged and moved into place; an existing non-empty `dir`
 /// is refused unless `force`). Throws config::ConfigError on failure, leaving no partial folder.
-void SaveDemonstration(const Demonstration& demo, const std::filesystem::path& dir, bool force);
+/// `inputs`: files the command read (task file, config): a `dir` holding one is never replaced.
+void SaveDemonstration(const Demonstration& demo, const std::filesystem::path& dir, bool force,
+                       const std::vector<std::filesystem::path>& inputs = {});
 
 /// Loads and validates a demo folder. Throws config::ConfigError naming the file and field that
 /// is missing or wrong (unknown format version, image size mismatch, bad trajectory, ...).

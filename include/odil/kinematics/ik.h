@@ -1,6 +1,6 @@
 #pragma once
 // Position IK of one arm in the style of TRAC-IK (Beeson & Ames, Humanoids 2015; the paper's
-// Cartesian controller uses TRAC-IK, Section IV "System setup"): two solvers share a time
+// Cartesian controller uses TRAC-IK, Section IV "System setup"): two solvers share a work
 // budget and the first solution wins —
 //   (a) Newton: damped least squares (Levenberg-Marquardt) on the task error with joint-limit
 //       clamping, fast near a solution;
@@ -10,9 +10,12 @@
 // servoing and Cartesian trajectory adaptation rely on this), then from random configurations
 // drawn uniformly within the limits. Each attempt runs Newton and hands over to SQP when Newton
 // stalls close to the target (see sqp_handoff_error_m). Attempts run sequentially and are
-// deterministic given IkOptions::seed: the k-th start is the same on every machine; only
-// how many starts fit in `timeout_s` depends on the machine's speed (set `max_restarts` and a
-// large timeout for a machine-independent result).
+// deterministic given IkOptions::seed: the k-th start is the same on every machine.
+//
+// The budget counts work, not time (TRAC-IK's budget is wall-clock time): Newton iterations
+// plus SLSQP objective evaluations, over all attempts. So a solve is a pure function of its
+// inputs, whatever the machine's speed or load (a trial is a function of its seed,
+// docs/config.md "Reproducibility").
 //
 // Expected failures (unreachable target, no solution in time) are returned as an IkResult
 // status; Solve never throws. It allocates only SLSQP's workspace (when SQP runs) and the
@@ -28,25 +31,18 @@
 
 namespace odil::kinematics {
 
-/// What IkOptions::timeout_s counts.
-enum class IkBudgetClock {
-  kWall,       ///< Elapsed time (TRAC-IK's semantics; what a controller with a deadline needs).
-  kThreadCpu,  ///< CPU time of the calling thread: time spent descheduled on a loaded machine
-               ///< does not count (the wall time of a solve may then exceed the budget).
-};
-
 struct IkOptions {
-  /// Time budget of one Solve (s). TRAC-IK's default; IK for trajectory adaptation runs once
-  /// per waypoint, so a few ms per waypoint keeps a 100-waypoint adaptation under 0.5 s.
-  double timeout_s = 0.005;
-  IkBudgetClock budget_clock = IkBudgetClock::kWall;
+  /// Work budget of one Solve: Newton iterations + SLSQP objective evaluations, all attempts
+  /// together (each costs one FK + Jacobian). The default is what TRAC-IK's default 5 ms
+  /// bought on this project's development machine (~1 us per iteration, docs/kinematics.md
+  /// "Budget"): a hard target then fails in a few ms instead of running through every restart.
+  int max_iterations = 5000;
   /// A solution is accepted when |p_RE - p_RE*| is below this (m): 10 um, two orders below the
   /// servo's precision and well above double-precision FK noise (~1e-15 m).
   double position_tolerance_m = 1e-5;
   /// ... and the rotation error (6-DoF: angle, 4-DoF: |yaw error|) below this (rad, 0.006 deg).
   double rotation_tolerance_rad = 1e-4;
-  /// Random restarts after the attempt from the seed; bounds the work when the timeout is long
-  /// (e.g. in tests that want a machine-independent result).
+  /// Random restarts after the attempt from the seed (the budget usually ends a solve first).
   int max_restarts = 200;
   /// Seed of the restart configurations.
   std::uint64_t seed = 0;
@@ -77,11 +73,11 @@ struct IkOptions {
 };
 
 enum class IkStatus {
-  kSuccess,       ///< q reaches the target within tolerance and lies within the joint limits.
-  kUnreachable,   ///< The target is provably out of reach (further than the arm can extend).
-  kNoSolution,    ///< Every attempt (seed + max_restarts) failed before the timeout.
-  kTimeout,       ///< The time budget ran out first.
-  kInvalidInput,  ///< Non-finite target or seed, or invalid options (see message).
+  kSuccess,          ///< q reaches the target within tolerance and lies within the joint limits.
+  kUnreachable,      ///< The target is provably out of reach (further than the arm can extend).
+  kNoSolution,       ///< Every attempt (seed + max_restarts) failed within the budget.
+  kBudgetExhausted,  ///< max_iterations were spent first.
+  kInvalidInput,     ///< Non-finite target or seed, or invalid options (see message).
 };
 const char* ToString(IkStatus status);
 
@@ -94,7 +90,7 @@ struct IkResult {
   double rotation_error_rad = 0.0;  ///< Of q, in the options' mode.
   int iterations = 0;               ///< Newton iterations + SLSQP evaluations, all attempts.
   int attempts = 0;                 ///< Starts tried (1 = the seed only).
-  double solve_time_s = 0.0;
+  double solve_time_s = 0.0;        ///< Wall time, for reporting only: no decision reads it.
   std::string message;  ///< Empty on success; says why otherwise.
   bool ok() const { return status == IkStatus::kSuccess; }
 };

@@ -18,7 +18,10 @@
 namespace odil::planning {
 
 struct PlannerOptions {
-  double timeout_s = 2.0;  ///< OMPL solve budget.
+  /// RRTConnect's budget in loop iterations (never time, so a plan is a function of its
+  /// inputs; it replaced a 2 s time budget). A detour around one obstacle needs 1-5
+  /// (motion_planner_test); the budget bounds the work of a plan that cannot succeed.
+  int max_iterations = 2000;
   /// Edge validity is checked every this many rad of joint-space motion (max over joints):
   /// 0.01 rad moves a point 0.7 m from the axis by at most 7 mm, below the 5 mm padding plus
   /// the capsule radii.
@@ -33,11 +36,11 @@ struct PlannerOptions {
 };
 
 enum class PlanStatus {
-  kSuccess,       ///< An exact, collision-free, time-parametrised path.
-  kInvalidStart,  ///< The start configuration collides or violates the limits.
-  kInvalidGoal,   ///< The goal configuration collides or violates the limits.
-  kNoIkSolution,  ///< No collision-free IK solution for the goal pose.
-  kTimeout,       ///< OMPL found no exact path within the budget.
+  kSuccess,          ///< An exact, collision-free, time-parametrised path.
+  kInvalidStart,     ///< The start configuration collides or violates the limits.
+  kInvalidGoal,      ///< The goal configuration collides or violates the limits.
+  kNoIkSolution,     ///< No collision-free IK solution for the goal pose.
+  kBudgetExhausted,  ///< OMPL found no exact path within max_iterations.
   kTimeParametrizationFailed,
   kInvalidInput,  ///< Non-finite input or bad options.
 };
@@ -49,7 +52,8 @@ struct PlanResult {
   std::vector<robot::ArmJoints> waypoints;  ///< The shortcut joint path (start ... goal).
   std::optional<Trajectory> trajectory;     ///< TOTG of the waypoints.
   CollisionPair collision;                  ///< For kInvalidStart / kInvalidGoal.
-  double planning_time_s = 0.0;
+  int iterations = 0;            ///< RRTConnect iterations used (0: the straight line was free).
+  double planning_time_s = 0.0;  ///< Wall time, for reporting only: no decision reads it.
   bool ok() const { return status == PlanStatus::kSuccess; }
 };
 

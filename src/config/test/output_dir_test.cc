@@ -82,5 +82,66 @@ TEST_F(OutputDirTest, RefusesAFile) {
   EXPECT_THROW(OutputDir(root_ / "file", true), ConfigError);
 }
 
+// Issue 23: `odil run --demo D --out D --force` deleted the demo it had read, and `--out X
+// --force` with the demo at X/demo deleted the demo and the user's other files in X.
+TEST_F(OutputDirTest, ForceNeverReplacesAFolderThatHoldsOrLiesInsideAnInput) {
+  const fs::path x = root_ / "x";
+  fs::create_directories(x / "demo");
+  Touch(x / "demo" / "demo.yaml", "demo");
+  Touch(x / "notes.txt", "the user's");
+  auto message = [](const fs::path& target, const std::vector<fs::path>& inputs) {
+    try {
+      OutputDir out(target, /*force=*/true, inputs);
+      return std::string();
+    } catch (const ConfigError& e) {
+      return std::string(e.what());
+    }
+  };
+  // The output is the input itself, holds it, or lies inside it; also through `..` and a link.
+  EXPECT_NE(message(x / "demo", {x / "demo"}).find("holds this command's input"),
+            std::string::npos);
+  EXPECT_NE(message(x, {x / "demo"}).find("holds this command's input"), std::string::npos);
+  fs::create_directories(x / "demo" / "old_run");
+  Touch(x / "demo" / "old_run" / "r.json", "{}");
+  EXPECT_NE(message(x / "demo" / "old_run", {x / "demo"}).find("lies inside"), std::string::npos);
+  EXPECT_NE(message(x / "demo" / ".." / "demo", {x / "demo"}).find("holds"), std::string::npos);
+  fs::create_directory_symlink(x, root_ / "link_to_x");
+  EXPECT_NE(message(root_ / "link_to_x", {x / "demo" / "demo.yaml"}).find("holds"),
+            std::string::npos);
+  // Nothing was touched, and no lock or staging folder is left beside.
+  EXPECT_TRUE(fs::exists(x / "demo" / "demo.yaml"));
+  EXPECT_TRUE(fs::exists(x / "notes.txt"));
+  EXPECT_TRUE(fs::exists(x / "demo" / "old_run" / "r.json"));
+  EXPECT_FALSE(fs::exists(root_ / ".x.lock"));
+  // A sibling folder is not an input's: --force replaces it as before.
+  fs::create_directories(root_ / "y");
+  Touch(root_ / "y" / "old.txt", "old");
+  EXPECT_EQ(message(root_ / "y", {x / "demo"}), "");
+}
+
+TEST_F(OutputDirTest, OneCommandPerOutputFolderAtATime) {
+  // Issue 23: two `odil run --out R` started together both printed success; R held only one.
+  const fs::path target = root_ / "r";
+  {
+    OutputDir first(target, false);
+    try {
+      OutputDir second(target, false);
+      FAIL() << "a second writer of the same folder was let in";
+    } catch (const ConfigError& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find("another odil command"), std::string::npos) << what;
+      EXPECT_NE(what.find("process " + std::to_string(getpid())), std::string::npos) << what;
+    }
+    // Another folder beside it is free.
+    OutputDir other(root_ / "s", false);
+    Touch(first.Path("a.txt"), "first");
+    first.Commit();
+  }
+  EXPECT_TRUE(fs::exists(target / "a.txt"));
+  EXPECT_FALSE(fs::exists(root_ / ".r.lock"));  // Released and removed with the OutputDir.
+  // Free again once the first is gone.
+  EXPECT_NO_THROW(OutputDir(target, true));
+}
+
 }  // namespace
 }  // namespace odil::config

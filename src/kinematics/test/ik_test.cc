@@ -19,10 +19,9 @@ using robot::Arm;
 using robot::ArmJoints;
 using robot::kArmDof;
 
-// Tests give the solver a generous wall-clock budget so that a loaded CI machine cannot turn a
-// slow solve into a failure; the default 5 ms budget is measured by `odil bench kinematics`.
-// max_restarts still bounds the work, so the outcome does not depend on the machine.
-constexpr double kTestTimeout = 2.0;  // s
+// Tests give the solver a generous work budget so that max_restarts, not the budget, ends a
+// failing solve; the default budget is measured by `odil bench kinematics`.
+constexpr int kTestIterations = 1000000;
 constexpr int kRoundTrips = 150;
 // Near seeds: the target is FK of the seed moved by up to this much per joint.
 constexpr double kNearSeedPerturbation = 0.05;  // rad
@@ -50,7 +49,7 @@ ArmJoints RandomJoints(const ArmModel& model, std::mt19937_64& rng) {
 IkOptions TestOptions(IkMode mode, std::uint64_t seed) {
   IkOptions options;
   options.mode = mode;
-  options.timeout_s = kTestTimeout;
+  options.max_iterations = kTestIterations;
   options.seed = seed;
   return options;
 }
@@ -181,14 +180,13 @@ TEST(IkSolver, TargetInsideTheBoundButOutOfReachFailsWithinBudget) {
   const Pose target(ik.model().TcpPose(q0).rotation(),
                     ik.model().TcpPose(q0).translation() + Eigen::Vector3d(0.0, 0.0, 0.1));
   IkOptions options;
-  options.timeout_s = 0.02;
   options.max_restarts = 20;
   IkResult r;
   EXPECT_NO_THROW(r = ik.Solve(target, q0, options));
-  EXPECT_TRUE(r.status == IkStatus::kNoSolution || r.status == IkStatus::kTimeout)
+  EXPECT_TRUE(r.status == IkStatus::kNoSolution || r.status == IkStatus::kBudgetExhausted)
       << ToString(r.status);
-  // The budget is honoured (plus one iteration's worth of slack and scheduling noise).
-  EXPECT_LT(r.solve_time_s, options.timeout_s + 0.05);
+  // The budget is honoured: at most one SLSQP evaluation or Newton iteration past it.
+  EXPECT_LE(r.iterations, options.max_iterations + 1);
   EXPECT_TRUE(ik.model().WithinLimits(r.q));
   // The best configuration found is returned: as close as the limits allow (>= 4.4 cm off).
   EXPECT_GT(r.position_error_m, 0.1 - 0.056);
@@ -196,9 +194,10 @@ TEST(IkSolver, TargetInsideTheBoundButOutOfReachFailsWithinBudget) {
   EXPECT_FALSE(r.message.empty());
 }
 
-TEST(IkSolver, CpuTimeBudgetIsHonoured) {
-  // The provably unreachable target of the test above, with a CPU-time budget: the solver works
-  // until the thread has used the budget, then reports a timeout.
+TEST(IkSolver, WorkBudgetEndsTheSolveWithTheSameResultEveryTime) {
+  // The provably unreachable target of the test above, with only the budget to end it: the
+  // solver works until max_iterations are spent, then reports the budget exhausted; the best
+  // configuration found is a function of the inputs alone (no clock is read).
   robot::RobotDescription description = robot::DefaultRobotDescription();
   for (robot::JointDescription& j : description.arms[robot::Index(Arm::kRight)].joints) {
     j.lower_rad = -0.01;
@@ -209,13 +208,21 @@ TEST(IkSolver, CpuTimeBudgetIsHonoured) {
   const Pose target(ik.model().TcpPose(q0).rotation(),
                     ik.model().TcpPose(q0).translation() + Eigen::Vector3d(0.0, 0.0, 0.1));
   IkOptions options;
-  options.budget_clock = IkBudgetClock::kThreadCpu;
-  options.timeout_s = 0.01;
+  options.max_iterations = 3000;
   options.max_restarts = 1000000;  // Only the budget can end it.
   const IkResult r = ik.Solve(target, q0, options);
-  EXPECT_EQ(r.status, IkStatus::kTimeout) << r.message;
-  // Wall time >= CPU time = the budget (give or take one iteration).
-  EXPECT_GE(r.solve_time_s, 0.9 * options.timeout_s);
+  EXPECT_EQ(r.status, IkStatus::kBudgetExhausted) << r.message;
+  EXPECT_GE(r.iterations, options.max_iterations);
+  EXPECT_LE(r.iterations, options.max_iterations + 1);
+  EXPECT_NE(r.message.find("budget exhausted (3000 iterations)"), std::string::npos) << r.message;
+  const IkResult again = ik.Solve(target, q0, options);
+  EXPECT_EQ(again.iterations, r.iterations);
+  EXPECT_EQ(again.attempts, r.attempts);
+  EXPECT_EQ(again.q, r.q);  // Bit for bit.
+  // A larger budget gets further (more restarts), so it is the budget that ended the solve.
+  options.max_iterations = 6000;
+  EXPECT_GT(ik.Solve(target, q0, options).attempts, r.attempts);
+  options.max_iterations = 3000;
   // And a reachable target still solves.
   const IkSolver full = Solver();
   const Pose reachable = full.model().TcpPose(full.model().home());
@@ -248,7 +255,7 @@ TEST(IkSolver, InvalidOptionsAreReportedNotThrown) {
   EXPECT_EQ(r.status, IkStatus::kInvalidInput);
   EXPECT_NE(r.message.find("position_tolerance_m"), std::string::npos) << r.message;
   options = IkOptions();
-  options.timeout_s = std::numeric_limits<double>::quiet_NaN();
+  options.max_iterations = 0;
   EXPECT_THROW(options.Validate(), std::invalid_argument);
   EXPECT_NO_THROW(IkOptions().Validate());
 }
@@ -292,7 +299,7 @@ TEST(IkStatus, Names) {
   EXPECT_STREQ(ToString(IkStatus::kSuccess), "success");
   EXPECT_STREQ(ToString(IkStatus::kUnreachable), "unreachable");
   EXPECT_STREQ(ToString(IkStatus::kNoSolution), "no_solution");
-  EXPECT_STREQ(ToString(IkStatus::kTimeout), "timeout");
+  EXPECT_STREQ(ToString(IkStatus::kBudgetExhausted), "budget_exhausted");
   EXPECT_STREQ(ToString(IkStatus::kInvalidInput), "invalid_input");
 }
 

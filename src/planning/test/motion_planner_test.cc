@@ -60,6 +60,49 @@ TEST_F(MotionPlannerTest, AroundAnObstacle) {
   ExpectCollisionFree(plan, Arm::kRight, Home(Arm::kLeft));
 }
 
+TEST_F(MotionPlannerTest, APlanIsAFunctionOfItsInputsAndItsBudgetCountsIterations) {
+  // The obstacle of the test above. The same plan, bit for bit, whatever ran before it in the
+  // process (OMPL's engines draw their seeds from one process-wide sequence: a plan must not).
+  const kinematics::ArmModel& arm = model_.arm_model(Arm::kRight);
+  const ArmJoints start = Home(Arm::kRight);
+  ArmJoints goal = start;
+  goal[0] += 0.6;
+  const Eigen::Vector3d mid =
+      0.5 * (arm.TcpPose(start).translation() + arm.TcpPose(goal).translation());
+  model_.SetBox({"wall", Pose::FromTranslation(Eigen::Vector3d(mid.x(), mid.y(), 0.15)),
+                 Eigen::Vector3d(0.02, 0.02, 0.15)});
+  MotionPlanner planner(&model_);
+  PlannerOptions options;
+  options.seed = 3;
+  const PlanResult first =
+      planner.PlanToConfiguration(Arm::kRight, start, goal, Home(Arm::kLeft), options);
+  ASSERT_TRUE(first.ok()) << first.message;
+  EXPECT_GT(first.iterations, 0);  // RRTConnect ran (the straight line is blocked).
+  EXPECT_LE(first.iterations, options.max_iterations);
+  // Other plans in between, with other seeds: they consume OMPL's process-wide seed sequence.
+  for (std::uint64_t seed : {7u, 11u}) {
+    PlannerOptions other = options;
+    other.seed = seed;
+    (void)planner.PlanToConfiguration(Arm::kRight, start, goal, Home(Arm::kLeft), other);
+  }
+  const PlanResult again =
+      planner.PlanToConfiguration(Arm::kRight, start, goal, Home(Arm::kLeft), options);
+  ASSERT_TRUE(again.ok()) << again.message;
+  EXPECT_EQ(again.iterations, first.iterations);
+  ASSERT_EQ(again.waypoints.size(), first.waypoints.size());
+  for (std::size_t i = 0; i < first.waypoints.size(); ++i) {
+    EXPECT_EQ(again.waypoints[i], first.waypoints[i]) << "waypoint " << i;  // Bit for bit.
+  }
+  EXPECT_EQ(again.trajectory->duration(), first.trajectory->duration());
+  // A budget below what the plan needs ends it, named as such.
+  options.max_iterations = 1;
+  const PlanResult starved =
+      planner.PlanToConfiguration(Arm::kRight, start, goal, Home(Arm::kLeft), options);
+  EXPECT_EQ(starved.status, PlanStatus::kBudgetExhausted);
+  EXPECT_NE(starved.message.find("budget exhausted"), std::string::npos) << starved.message;
+  EXPECT_NE(starved.message.find("1 RRTConnect iterations"), std::string::npos) << starved.message;
+}
+
 TEST_F(MotionPlannerTest, BlockedGoalReturnsStatus) {
   const kinematics::ArmModel& arm = model_.arm_model(Arm::kRight);
   ArmJoints goal = Home(Arm::kRight);

@@ -139,6 +139,16 @@ TEST(TaskSpec, YamlErrorsNameTheField) {
        "file: objects/rack.yaml",
        "file: objects",
        {"scene.objects[0].file", "is a folder, not a YAML file"}},
+      // Issue 25's fuzz finding: a 900-character base made std::filesystem throw
+      // filesystem_error ("File name too long") past the parser's ConfigError contract.
+      {"scene.base too long for a file name",
+       "base: default",
+       "base: " + std::string(900, 'x'),
+       {"scene.base", "unknown scene 'xxxx", "(900 characters)"}},
+      {"scene.base as a path too long for a file name",
+       "base: default",
+       "base: " + std::string(900, 'x') + ".yaml",
+       {"scene.base", "cannot be inspected", "too long"}},
       {"bad frame",
        "move: {frame: relative,",
        "move: {frame: world,",

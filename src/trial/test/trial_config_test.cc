@@ -106,7 +106,9 @@ TEST(TrialConfig, NoFileGivesTheStructDefaults) {
   for (int i = 0; i < 6; ++i) {
     EXPECT_EQ(y["servo"]["prior_std"][i].as<double>(), d.servo.prior_std[i]) << i;
   }
-  EXPECT_EQ(y["adapt"]["ik"]["budget_clock"].as<std::string>(), "thread_cpu");
+  EXPECT_EQ(y["adapt"]["ik"]["max_iterations"].as<int>(), d.adapt.ik.max_iterations);
+  EXPECT_FALSE(y["adapt"]["ik"]["timeout_s"].IsDefined());  // Removed: budgets count work.
+  EXPECT_EQ(y["adapt"]["planner"]["max_iterations"].as<int>(), d.adapt.planner.max_iterations);
   EXPECT_EQ(y["adapt"]["ik"]["position_tolerance_m"].as<double>(), d.adapt.ik.position_tolerance_m);
   EXPECT_EQ(y["adapt"]["planner"]["totg"]["max_deviation"].as<double>(),
             d.adapt.planner.totg.max_deviation);
@@ -142,7 +144,8 @@ TEST(TrialConfig, RoundTripIsExact) {
   o.servo.homography.live_search_margin_px = -1;
   o.servo.registration.icp_relative_tolerance = 1.2345678901234567e-7;
   o.adapt.ik.mode = kinematics::IkMode::k4Dof;
-  o.adapt.ik.budget_clock = kinematics::IkBudgetClock::kWall;
+  o.adapt.ik.max_iterations = 1234;
+  o.adapt.planner.max_iterations = 567;
   o.adapt.planner.seed = 42;
 
   const std::string dumped = DumpTrialConfig(o);
@@ -166,7 +169,8 @@ TEST(TrialConfig, RoundTripIsExact) {
   EXPECT_EQ(loaded.servo.homography.live_search_margin_px, -1);
   EXPECT_EQ(loaded.servo.registration.icp_relative_tolerance, 1.2345678901234567e-7);
   EXPECT_EQ(loaded.adapt.ik.mode, kinematics::IkMode::k4Dof);
-  EXPECT_EQ(loaded.adapt.ik.budget_clock, kinematics::IkBudgetClock::kWall);
+  EXPECT_EQ(loaded.adapt.ik.max_iterations, 1234);
+  EXPECT_EQ(loaded.adapt.planner.max_iterations, 567);
   EXPECT_EQ(loaded.adapt.planner.seed, 42u);
 }
 
@@ -279,6 +283,18 @@ TEST(TrialConfig, UnknownKeysAreRefusedWithTheirKey) {
     err = ErrorOf(SetKey(key, "1"));
     EXPECT_NE(err.find(key), std::string::npos) << key << ": " << err;
     EXPECT_NE(err.find("unknown key"), std::string::npos) << key << ": " << err;
+  }
+}
+
+TEST(TrialConfig, RemovedTimeBudgetsAreRefusedNamingTheReplacement) {
+  // A config written before the budgets counted work (ik.timeout_s, planner.timeout_s) must not
+  // load as if its time budget meant nothing: the error names the key and the new one.
+  for (const char* key :
+       {"adapt.ik.timeout_s", "adapt.ik.budget_clock", "adapt.planner.timeout_s"}) {
+    const std::string err = ErrorOf(SetKey(key, "0.005"));
+    EXPECT_NE(err.find(key), std::string::npos) << key << ": " << err;
+    EXPECT_NE(err.find("was removed"), std::string::npos) << key << ": " << err;
+    EXPECT_NE(err.find("max_iterations"), std::string::npos) << key << ": " << err;
   }
 }
 
