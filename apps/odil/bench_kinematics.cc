@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "bench_report.h"
+#include "cli_checks.h"
 #include "commands.h"
 #include "odil/config/output_dir.h"
 #include "odil/kinematics/arm_model.h"
@@ -330,7 +331,8 @@ void RegisterBenchKinematics(CLI::App& bench) {
   cmd->add_option("--targets", args->targets, "Number of random targets (overrides --quick)")
       ->check(CLI::Range(1, 1000000));
   cmd->add_option("--seed", args->seed, "Seed of the targets and of the IK restarts")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(SeedCheck());
   cmd->add_option("--arm", args->arm, "left or right")
       ->check(CLI::IsMember({"left", "right"}))
       ->capture_default_str();

@@ -28,6 +28,7 @@
 
 #include "bench_report.h"
 #include "bench_scene.h"
+#include "cli_checks.h"
 #include "commands.h"
 #include "odil/config/output_dir.h"
 #include "odil/geometry/check.h"
@@ -948,7 +949,8 @@ void RegisterBenchMatchers(CLI::App& bench) {
                   "Live segmentation trials per object and scene (default 3)")
       ->check(CLI::Range(1, 100));
   cmd->add_option("--seed", args->seed, "Seed of sensor noise and segmentation poses")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(SeedCheck());
   cmd->add_option("--out", args->out, "Write results.md and results.json into this folder");
   cmd->add_flag("--force", args->force, "Replace a non-empty --out folder");
   cmd->add_option("--weights-dir", args->weights_dir,

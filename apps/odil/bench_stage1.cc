@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "bench_report.h"
+#include "cli_checks.h"
 #include "cli_lists.h"
 #include "commands.h"
 #include "odil/camera/intrinsics.h"
@@ -484,7 +485,8 @@ void RegisterBenchStage1(CLI::App& bench) {
   cmd->add_option("--tasks", args->tasks, "Comma-separated task names (default: all built-in)");
   cmd->add_option("--conditions", args->conditions, "Comma-separated: 4dof,4dof+,6dof+ (default: all)");
   cmd->add_option("--first-seed", args->first_seed,
-                  "Seed of the first scene of each cell: the same scenes as `bench tasks` trials");
+                  "Seed of the first scene of each cell: the same scenes as `bench tasks` trials")
+      ->check(SeedCheck());
   cmd->add_option("--demos", args->demos,
                   "Folder holding TASK/demo.yaml (e.g. a bench tasks folder's demos/); default: "
                   "record each task's demo (seed 0) into OUT/demos");

@@ -35,6 +35,7 @@
 #include <vector>
 
 #include "bench_report.h"
+#include "cli_checks.h"
 #include "cli_lists.h"
 #include "commands.h"
 #include "odil/config/output_dir.h"
@@ -541,8 +542,10 @@ ScheduleStats RunTrials(const fs::path& out, const std::vector<TrialId>& pending
   action.sa_handler = OnBenchInterrupt;
   sigemptyset(&action.sa_mask);
   action.sa_flags = 0;  // No SA_RESTART: waitpid returns on Ctrl-C.
-  struct sigaction previous {};
+  struct sigaction previous {
+  }, previous_term{};
   sigaction(SIGINT, &action, &previous);
+  sigaction(SIGTERM, &action, &previous_term);  // A scheduler's stop: the same clean end.
   const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
   const int threads_per_child = std::max(1, static_cast<int>(cores) / jobs);
 
@@ -592,6 +595,7 @@ ScheduleStats RunTrials(const fs::path& out, const std::vector<TrialId>& pending
   }
   progress.Finish();
   sigaction(SIGINT, &previous, nullptr);
+  sigaction(SIGTERM, &previous_term, nullptr);
   stats.wall_s = elapsed();
   stats.interrupted = g_interrupted.load();
   return stats;
@@ -979,12 +983,20 @@ void RegisterBenchTasks(CLI::App& bench) {
     CLI::App* cmd = bench.add_subcommand(
         "tasks", "Paper Table II in simulation: tasks x conditions x methods, N trials each");
     cmd->add_flag("--quick", args->quick, "Condition 4dof only, 2 trials per cell (CI smoke run)");
-    cmd->add_option("--trials", args->trials, "Trials per task x condition x method (default 10 as in the paper; 2 with --quick)");
+    cmd->add_option(
+           "--trials", args->trials,
+           "Trials per task x condition x method (default 10 as in the paper; 2 with --quick)")
+        ->check(CLI::Range(1, 100000));
     cmd->add_option("--tasks", args->tasks, "Comma-separated task names or task files (default: all built-in)");
     cmd->add_option("--conditions", args->conditions, "Comma-separated: 4dof,4dof+,6dof+ (default: all)");
     cmd->add_option("--methods", args->methods, "Comma-separated: odil,fgr_icp,dinobot,robotap (default: all)");
-    cmd->add_option("--first-seed", args->first_seed, "Seed of the first trial of each cell (then +1, +2, ...)");
-    cmd->add_option("--jobs", args->jobs, "Trials run in parallel processes (default: the number of cores)");
+    // Seeds are unsigned: CLI11 would wrap -1 to 2^64 - 1 without the check.
+    cmd->add_option("--first-seed", args->first_seed,
+                    "Seed of the first trial of each cell (then +1, +2, ...)")
+        ->check(SeedCheck());
+    cmd->add_option("--jobs", args->jobs,
+                    "Trials run in parallel processes, 1-256 (default: the number of cores)")
+        ->check(CLI::Range(1, 256));
     cmd->add_option("--shard", args->shard, "Run only slice i of n (1-based, e.g. 2/4); merge with tasks-merge");
     cmd->add_option("--out", args->out, "Benchmark folder (resumed if it holds the same benchmark)")->required();
     AddConfigOption(*cmd, &args->config)->description(

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <fstream>
 
+#include "cli_checks.h"
 #include "commands.h"
 #include "odil/camera/image_io.h"
 #include "odil/config/output_dir.h"
@@ -126,7 +127,8 @@ void RegisterSimCommands(CLI::App& app) {
   render->add_option("--scene", args->scene, "Built-in scene name or path to a scene YAML")
       ->capture_default_str();
   render->add_option("--seed", args->seed, "Seed for sensor noise and calibration error")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(SeedCheck());
   render->add_option("--out", args->out, "Output folder")->required();
   render->add_flag("--force", args->force, "Replace a non-empty output folder");
   render->add_flag("--no-noise", args->no_noise,

@@ -11,6 +11,7 @@
 #include <fstream>
 #include <stdexcept>
 
+#include "cli_checks.h"
 #include "commands.h"
 #include "odil/camera/image_io.h"
 #include "odil/config/output_dir.h"
@@ -34,19 +35,32 @@ std::atomic<bool> g_stop{false};
 
 extern "C" void OnInterrupt(int /*signal*/) { g_stop.store(true); }
 
-/// Ctrl-C stops the run cleanly (robot stopped, results flushed and marked incomplete) instead
-/// of killing the process with half-written files; a second Ctrl-C kills it.
+/// Ctrl-C (SIGINT) and SIGTERM (what `kill`, a scheduler or a closing terminal sends) stop the
+/// command cleanly at the next control period (robot stopped, results flushed and marked
+/// incomplete) instead of killing the process with half-written files; a second one kills it
+/// (SA_RESETHAND: the default action is back after the first).
 class InterruptGuard {
  public:
   InterruptGuard() {
     g_stop.store(false);
-    previous_ = std::signal(SIGINT, OnInterrupt);
+    struct sigaction action {};
+    action.sa_handler = OnInterrupt;
+    sigemptyset(&action.sa_mask);
+    action.sa_flags = SA_RESETHAND;
+    sigaction(SIGINT, &action, &previous_int_);
+    sigaction(SIGTERM, &action, &previous_term_);
   }
-  ~InterruptGuard() { std::signal(SIGINT, previous_); }
+  ~InterruptGuard() {
+    sigaction(SIGINT, &previous_int_, nullptr);
+    sigaction(SIGTERM, &previous_term_, nullptr);
+  }
+  InterruptGuard(const InterruptGuard&) = delete;
+  InterruptGuard& operator=(const InterruptGuard&) = delete;
   bool interrupted() const { return g_stop.load(); }
 
  private:
-  void (*previous_)(int) = SIG_DFL;
+  struct sigaction previous_int_ {};
+  struct sigaction previous_term_ {};
 };
 
 ProgressLine::Level LevelOf(bool quiet, bool verbose) {
@@ -190,11 +204,23 @@ void RunDemo(const DemoArgs& args) {
   std::unique_ptr<sim::World> world = tasks::MakeWorld(task, world_options);
   tasks::DemonstratorOptions options;
   options.seed = args.seed;
-  progress("demonstrating: bottleneck, captures, script");
+  InterruptGuard interrupt;
+  options.stop = &g_stop;
+  progress("demonstrating: bottleneck, captures, script (Ctrl-C stops, nothing is written)");
   const tasks::DemonstratorResult recorded = tasks::RecordDemonstration(*world, task, options);
+  if (recorded.status == tasks::DemonstratorStatus::kInterrupted) {
+    throw std::runtime_error("demo of " + task.name + " " + recorded.message + "; nothing written");
+  }
   if (!recorded.ok()) {
     throw std::runtime_error("the demonstrator could not perform " + task.name + ": " +
                              recorded.message);
+  }
+  if (!world->physics_problem().empty()) {
+    // The task author must hear of it (issue 23: 92 resting contacts filled MuJoCo's buffer and
+    // the grippers closed through the bar, with one line on stderr).
+    throw std::runtime_error("the simulation of " + task.name +
+                             " broke during the demonstration (" + world->physics_problem() +
+                             "); nothing written");
   }
   demo::SaveDemonstration(recorded.demonstration, args.out, args.force,
                           {args.task_file, args.config});
@@ -300,7 +326,9 @@ void RegisterTaskCommands(CLI::App& app) {
     cmd->add_option("--task", args->task, "Built-in task name (see `odil tasks`)");
     cmd->add_option("--task-file", args->task_file, "A task file (docs/tasks.md)");
     cmd->add_option("--out", args->out, "Demo folder to write (docs/demo-format.md)")->required();
-    cmd->add_option("--seed", args->seed, "World seed (sensor noise, calibration error)");
+    // Seeds are unsigned: CLI11 would wrap -1 to 2^64 - 1 without the check.
+    cmd->add_option("--seed", args->seed, "World seed (sensor noise, calibration error)")
+        ->check(SeedCheck());
     AddConfigOption(*cmd, &args->config)->description(
         "YAML configuration (docs/config.md): its world section (noise, calibration error, "
         "render) is used");
@@ -318,7 +346,8 @@ void RegisterTaskCommands(CLI::App& app) {
         "YAML configuration (docs/config.md); RUN/config.yaml of an earlier run repeats it "
         "exactly; --seed, --condition, --method override its trial section");
     CLI::Option* seed =
-        cmd->add_option("--seed", args->seed, "Trial seed (object placement, noise; default 1)");
+        cmd->add_option("--seed", args->seed, "Trial seed (object placement, noise; default 1)")
+            ->check(SeedCheck());
     CLI::Option* condition =
         cmd->add_option("--condition", args->condition, "4dof | 4dof+ | 6dof+ (default 4dof)");
     CLI::Option* method = cmd->add_option("--method", args->method,

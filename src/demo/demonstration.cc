@@ -15,6 +15,7 @@
 #include "odil/camera/image_io.h"
 #include "odil/config/output_dir.h"
 #include "odil/config/yaml_node.h"
+#include "odil/robot/description.h"
 
 // The on-disk layout is documented in docs/demo-format.md; keep the two in step.
 
@@ -511,6 +512,55 @@ std::vector<std::string> SplitCsvLine(const std::string& line) {
   return cells;
 }
 
+// The robot's limits (assets/robot/yumi.yaml), read once: the fuzzer calls the loader a
+// million times.
+const robot::RobotDescription& Robot() {
+  static const robot::RobotDescription description = robot::DefaultRobotDescription();
+  return description;
+}
+
+// A demonstration the robot could have performed: at least two samples, every joint within its
+// limits, and no faster between two samples than its velocity limit allows. A joint at 50 rad
+// (limit 0.76) used to load, and the replay was then silently slowed 5.8x; a jump of 25 rad/s
+// too (issue 23). Tolerances: 1e-3 rad past a limit (a recorded encoder value may sit a hair
+// beyond a soft limit) and 10 % over the velocity limit (finite differences of recorded
+// states; the built-in demos reach at most 100 % of it, uncover_scissor).
+void CheckAgainstRobotLimits(const JointTrajectory& trajectory, const std::string& path) {
+  constexpr double kPositionToleranceRad = 1e-3;
+  constexpr double kVelocityFactor = 1.1;
+  if (trajectory.size() < 2) {
+    throw ConfigError(path + ": " + std::to_string(trajectory.size()) +
+                      " sample(s); a demonstration needs at least 2");
+  }
+  const robot::RobotDescription& robot = Robot();
+  for (int a = 0; a < kNumArms; ++a) {
+    const robot::ArmDescription& arm = robot.arms[a];
+    for (std::size_t i = 0; i < trajectory.size(); ++i) {
+      for (int j = 0; j < kArmDof; ++j) {
+        const robot::JointDescription& joint = arm.joints[static_cast<std::size_t>(j)];
+        const double q = trajectory.q_rad[a][i][j];
+        const std::string where =
+            path + ": sample " + std::to_string(i) + " (t = " + FormatDouble(trajectory.t_s[i]) +
+            " s), " + robot::ToString(static_cast<Arm>(a)) + " joint " + std::to_string(j + 1);
+        if (q < joint.lower_rad - kPositionToleranceRad ||
+            q > joint.upper_rad + kPositionToleranceRad) {
+          throw ConfigError(where + " at " + FormatDouble(q) + " rad is outside its limits [" +
+                            FormatDouble(joint.lower_rad) + ", " + FormatDouble(joint.upper_rad) +
+                            "] rad");
+        }
+        if (i == 0) continue;
+        const double speed = std::abs(q - trajectory.q_rad[a][i - 1][j]) /
+                             (trajectory.t_s[i] - trajectory.t_s[i - 1]);
+        if (speed > kVelocityFactor * joint.max_velocity_rad_s) {
+          throw ConfigError(where + " moves at " + FormatDouble(speed) +
+                            " rad/s from the sample before, faster than its limit " +
+                            FormatDouble(joint.max_velocity_rad_s) + " rad/s");
+        }
+      }
+    }
+  }
+}
+
 JointTrajectory ReadTrajectoryCsv(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw ConfigError(path + ": cannot open file (missing or unreadable)");
@@ -576,6 +626,7 @@ JointTrajectory ReadTrajectoryCsv(const std::string& path) {
   } catch (const std::invalid_argument& e) {
     throw ConfigError(path + ": " + e.what());
   }
+  CheckAgainstRobotLimits(trajectory, path);
   return trajectory;
 }
 

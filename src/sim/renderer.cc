@@ -50,11 +50,19 @@ void RenderOptions::Validate() const {
   if (msaa_samples < 0 || msaa_samples > kMaxMsaaSamples) {
     fail("msaa_samples", "0 (off) .. " + std::to_string(kMaxMsaaSamples), msaa_samples);
   }
-  if (offscreen_width < 0) fail("offscreen_width", ">= 0 (0 = model's offwidth)", offscreen_width);
-  if (offscreen_height < 0) {
-    fail("offscreen_height", ">= 0 (0 = model's offheight)", offscreen_height);
+  // Upper bounds: what a GPU-less OpenGL renders and allocates in reasonable time and memory
+  // (2e9 geoms made MuJoCo's allocator fail with its "Press Enter" handler, issue 23).
+  if (offscreen_width < 0 || offscreen_width > kMaxOffscreenPx) {
+    fail("offscreen_width", "0 (model's offwidth) .. " + std::to_string(kMaxOffscreenPx),
+         offscreen_width);
   }
-  if (max_scene_geoms < 1) fail("max_scene_geoms", ">= 1", max_scene_geoms);
+  if (offscreen_height < 0 || offscreen_height > kMaxOffscreenPx) {
+    fail("offscreen_height", "0 (model's offheight) .. " + std::to_string(kMaxOffscreenPx),
+         offscreen_height);
+  }
+  if (max_scene_geoms < 1 || max_scene_geoms > kMaxSceneGeoms) {
+    fail("max_scene_geoms", "1 .. " + std::to_string(kMaxSceneGeoms), max_scene_geoms);
+  }
 }
 
 struct Renderer::Impl {

@@ -8,6 +8,7 @@
 #include "odil/config/user_path.h"
 #include "odil/config/yaml_node.h"
 #include "odil/robot/description.h"
+#include "odil/sim/mjcf_fragment.h"
 
 namespace odil::sim {
 
@@ -126,6 +127,10 @@ ObjectDescription LoadObject(const std::string& yaml_path) {
   o.mjcf_fragment = ReadText(fragment_path, root["mjcf"]);
   if (o.mjcf_fragment.find("<geom") == std::string::npos) {
     root["mjcf"].Fail("the MJCF fragment '" + fragment_path + "' has no <geom>");
+  }
+  const std::string problem = CheckMjcfFragment(o.mjcf_fragment);
+  if (!problem.empty()) {
+    root["mjcf"].Fail("the MJCF fragment '" + config::ShownText(fragment_path) + "', " + problem);
   }
   const YamlNode materials = root["materials"];
   std::set<std::string> names;

@@ -93,8 +93,9 @@ void WorldOptions::Validate() const {
   if (!(control_period_s >= 0.005 && control_period_s <= 1.0)) {
     throw config::ConfigError("control_period_s must be within [0.005, 1] s");
   }
-  if (!(mjcf.timestep_s > 0.0 && mjcf.timestep_s <= control_period_s)) {
-    throw config::ConfigError("physics timestep must be positive and at most the control period");
+  // 0.1 ms at least: 1e-7 s made a run that never ended (issue 23).
+  if (!(mjcf.timestep_s >= 1e-4 && mjcf.timestep_s <= control_period_s)) {
+    throw config::ConfigError("physics timestep must be within [1e-4 s, the control period]");
   }
   wrist_calibration_error.Validate("wrist_calibration_error");
   global_calibration_error.Validate("global_calibration_error");
@@ -121,6 +122,14 @@ Pose Perturb(const Pose& X, const CalibrationError& e, std::mt19937_64& rng) {
 // would litter a user's folder; route warnings to stderr instead.
 void PrintMujocoWarning(const char* message) { std::fprintf(stderr, "odil: MuJoCo: %s\n", message); }
 
+// MuJoCo's default error handler prints "Press Enter to exit", waits on stdin and exits (after
+// writing MUJOCO_LOG.TXT into the working directory); a user's run must instead end with an
+// error that names the problem, its output folder cleaned up. MuJoCo's C code unwinds (checked
+// with a scene allocation of 2e9 geoms).
+[[noreturn]] void ThrowMujocoError(const char* message) {
+  throw std::runtime_error(std::string("MuJoCo error: ") + message);
+}
+
 struct VfsDeleter {
   void operator()(mjVFS* vfs) const {
     mj_deleteVFS(vfs);
@@ -130,6 +139,7 @@ struct VfsDeleter {
 
 mjModel* LoadFromMemory(const GeneratedModel& generated) {
   mju_user_warning = PrintMujocoWarning;
+  mju_user_error = ThrowMujocoError;
   std::unique_ptr<mjVFS, VfsDeleter> vfs(new mjVFS);
   mj_defaultVFS(vfs.get());
   auto add = [&](const std::string& name, const void* bytes, std::size_t size) {
@@ -277,6 +287,23 @@ void World::Advance(double duration_s) {
   const int steps = static_cast<int>(std::lround(duration_s / model_->opt.timestep));
   for (int i = 0; i < steps; ++i) Step();
   mj_forward(model_, data_);  // Positions, cameras and contacts consistent with qpos.
+  NotePhysicsWarnings();
+}
+
+void World::NotePhysicsWarnings() {
+  if (!physics_problem_.empty()) return;  // The first one is the cause.
+  for (int w = 0; w < mjNWARNING; ++w) {
+    if (data_->warning[w].number == 0) continue;
+    char at[64];
+    std::snprintf(at, sizeof(at), "MuJoCo warning at t = %.3f s: ", data_->time);
+    physics_problem_ = at + std::string(mju_warningText(w, data_->warning[w].lastinfo));
+    if (w == mjWARN_CONTACTFULL) {
+      physics_problem_ +=
+          " (the scene's resting contacts exceed the contact buffer: fewer or "
+          "simpler objects, or a larger world.mjcf contact capacity)";
+    }
+    return;
+  }
 }
 
 void World::AdvanceControlPeriod() { Advance(options_.control_period_s); }

@@ -58,6 +58,9 @@ coordination::PrimitiveKind KindOf(PrimitiveLabel label) {
 
 // Drives both arms at the control period, keeping the commanded joint targets and gripper
 // commands, and records samples while `recording`.
+/// Thrown by Runner::Step when DemonstratorOptions::stop is set; caught in RecordDemonstration.
+struct Interrupted {};
+
 class Runner {
  public:
   Runner(sim::World& world, const DemonstratorOptions& options)
@@ -99,6 +102,7 @@ class Runner {
   double now_s() const { return world_.time_s() - t0_s_; }
 
   void Step() {
+    if (options_.stop != nullptr && options_.stop->load()) throw Interrupted();
     for (Arm arm : {Arm::kLeft, Arm::kRight}) world_.SetArmTarget(arm, q_cmd(arm));
     world_.AdvanceControlPeriod();
     if (trajectory_ != nullptr) Record();
@@ -280,9 +284,29 @@ bool MoveTcpLinear(sim::World& world, Arm arm, const Pose& X_RE_target, double s
   return true;
 }
 
+namespace {
+DemonstratorResult RecordDemonstrationUntilStopped(sim::World& world, const TaskSpec& task,
+                                                   const DemonstratorOptions& options);
+}  // namespace
+
 DemonstratorResult RecordDemonstration(sim::World& world, const TaskSpec& task,
                                        const DemonstratorOptions& options) {
   options.Validate();
+  try {
+    return RecordDemonstrationUntilStopped(world, task, options);
+  } catch (const Interrupted&) {
+    DemonstratorResult result;
+    result.status = DemonstratorStatus::kInterrupted;
+    result.message =
+        "interrupted (Ctrl-C or SIGTERM) at t = " + std::to_string(world.time_s()).substr(0, 5) +
+        " s of simulation";
+    return result;
+  }
+}
+
+namespace {
+DemonstratorResult RecordDemonstrationUntilStopped(sim::World& world, const TaskSpec& task,
+                                                   const DemonstratorOptions& options) {
   DemonstratorResult result;
   demo::Demonstration& d = result.demonstration;
   d.task = task.name;
@@ -451,5 +475,6 @@ DemonstratorResult RecordDemonstration(sim::World& world, const TaskSpec& task,
   result.status = DemonstratorStatus::kSuccess;
   return result;
 }
+}  // namespace
 
 }  // namespace odil::tasks

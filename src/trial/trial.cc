@@ -349,6 +349,18 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
   result.servo_error_rad = geometry::RotationDistance(X_RE_true, X_RBt_true);
   if (!last_global.empty()) result.key_frames.push_back({"global_final", last_global.clone()});
   if (!last_wrist.empty()) result.key_frames.push_back({"wrist_final", last_wrist.clone()});
+  // A broken simulation is not a result of the method (issue 20: every MuJoCo warning fails
+  // the trial with cause physics, never as a servo or task failure). Checked after the servo
+  // and after the replay.
+  auto physics_failed = [&] {
+    if (world->physics_problem().empty()) return false;
+    result.failure_stage = "physics";
+    result.failure_reason = world->physics_problem();
+    say("physics failed: " + result.failure_reason);
+    result.wall_s = SecondsSince(wall_start);
+    return true;
+  };
+  if (physics_failed()) return result;
   if (result.servo.failure_reason == "interrupted") {
     result.interrupted = true;
     result.failure_stage = "servo";
@@ -411,6 +423,8 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
     result.wall_s = SecondsSince(wall_start);
     return result;
   }
+
+  if (physics_failed()) return result;
 
   // --- Evaluation (ground truth) ------------------------------------------------------------
   result.outcome = tasks::Evaluate(*world, task, &start_poses);

@@ -334,13 +334,14 @@ void Visit(Fields& f, sim::RenderOptions& o) {
   f.Flag("reflections", o.reflections);
   f.Flag("skybox", o.skybox);
   f.Integer("msaa_samples", o.msaa_samples, Closed(0, 16));
-  f.Integer("offscreen_width", o.offscreen_width, Ge(0), "px");
-  f.Integer("offscreen_height", o.offscreen_height, Ge(0), "px");
-  f.Integer("max_scene_geoms", o.max_scene_geoms, Ge(1));
+  f.Integer("offscreen_width", o.offscreen_width, Closed(0, sim::kMaxOffscreenPx), "px");
+  f.Integer("offscreen_height", o.offscreen_height, Closed(0, sim::kMaxOffscreenPx), "px");
+  f.Integer("max_scene_geoms", o.max_scene_geoms, Closed(1, sim::kMaxSceneGeoms));
 }
 
 void Visit(Fields& f, sim::MjcfOptions& o) {
-  f.Number("timestep_s", o.timestep_s, Gt(0.0), "s");
+  // 0.1 ms: a 60 s trial is then 600 000 steps; 1e-7 s made a run that never ended (issue 23).
+  f.Number("timestep_s", o.timestep_s, Closed(1e-4, 0.01), "s");
   f.Number("kp_proximal", o.kp_proximal, Gt(0.0), "N m/rad");
   f.Number("kd_proximal", o.kd_proximal, Ge(0.0), "N m s/rad");
   f.Number("kp_distal", o.kp_distal, Gt(0.0), "N m/rad");

@@ -20,6 +20,10 @@
 
 namespace odil::sim {
 
+/// Bounds of RenderOptions (RenderOptions::Validate).
+constexpr int kMaxOffscreenPx = 8192;
+constexpr int kMaxSceneGeoms = 100000;
+
 struct RenderOptions {
   // Shadow maps in the RGB pass. Off by default: at 848x480 on llvmpipe the RGB pass costs about
   // 3x more with shadows (docs/rendering.md), and the 10 Hz loop renders several cameras.

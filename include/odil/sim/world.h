@@ -111,6 +111,12 @@ class World {
   const mjModel* model() const { return model_; }
   const mjData* data() const { return data_; }
   double time_s() const;
+  /// The first warning MuJoCo raised while stepping (a full contact buffer, an unstable
+  /// simulation, bad inertia), with the simulation time: "" while the physics is sound. The
+  /// evaluator must not score a broken simulation as a task result: trial::RunTrial fails the
+  /// trial with stage "physics" and this text (docs/scenes.md, "Physics that cannot silently
+  /// break").
+  const std::string& physics_problem() const { return physics_problem_; }
 
   // --- Physics and the low-level servo -------------------------------------------------
   /// Advances physics by one control period (interpolating the joint targets).
@@ -162,6 +168,7 @@ class World {
 
  private:
   void Step();
+  void NotePhysicsWarnings();  // Keeps the first warning MuJoCo raised (physics_problem_).
   void ComputeControls();
   void ForgetSolverWarmstart();
   int BodyId(const std::string& name) const;
@@ -193,6 +200,7 @@ class World {
   WorldOptions options_;
   mjModel* model_ = nullptr;
   mjData* data_ = nullptr;
+  std::string physics_problem_;
   std::unique_ptr<Renderer> renderer_;
   std::vector<CameraSlot> cameras_;
   std::array<ArmServo, robot::kNumArms> servos_;

@@ -15,6 +15,7 @@
 // The script runs at the world's control period: each move is a Cartesian line (minimum-jerk
 // timing) solved by IK seeded from the previous target, so the joint path stays on one branch.
 
+#include <atomic>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -37,6 +38,9 @@ struct DemonstratorOptions {
   /// IK jumped branches: the script is refused rather than executed with a flailing arm.
   double max_joint_step_rad = 0.3;
   std::uint64_t seed = 0;  ///< Written in `created_by` (the world's own seed drives noise).
+  /// Set (e.g. by a Ctrl-C handler) to stop the demonstration at the next control period: the
+  /// result is then kInterrupted. Not owned; may be null.
+  const std::atomic<bool>* stop = nullptr;
 
   // --- Scripted mistakes, for tests of the success predicates -----------------------------
   /// This arm's gripper never closes (its gripper commands keep the opening they had).
@@ -50,7 +54,8 @@ struct DemonstratorOptions {
 
 enum class DemonstratorStatus {
   kSuccess,
-  kIkFailure,  ///< A scripted target is out of reach (or IK jumped branches).
+  kIkFailure,    ///< A scripted target is out of reach (or IK jumped branches).
+  kInterrupted,  ///< `stop` was set: nothing was recorded to keep.
 };
 
 struct DemonstratorResult {

@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <array>
 #include <cfloat>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
@@ -11,6 +13,7 @@
 
 #include "odil/camera/image_io.h"
 #include "odil/config/yaml_node.h"
+#include "odil/robot/description.h"
 
 namespace odil::demo {
 namespace {
@@ -105,14 +108,28 @@ Demonstration MakeDemo(unsigned seed) {
   demo.wrist =
       RandomView("wrist", camera::Intrinsics::FromFovY(48, 32, 1.0), 0.07, kWristMaxDepthM, rng);
 
+  // A random walk the robot could perform (the loader checks the limits): within the joint
+  // limits, at most 0.05 rad per 0.1 s sample (0.5 rad/s; the slowest limit is 3.1 rad/s).
   constexpr int kSamples = 60;
   constexpr double kDtS = 0.1;
+  const robot::RobotDescription robot = robot::DefaultRobotDescription();
+  std::uniform_real_distribution<double> unit(0.0, 1.0), step(-0.05, 0.05);
   auto& traj = demo.trajectory;
+  std::array<robot::ArmJoints, robot::kNumArms> walk;
+  for (int a = 0; a < robot::kNumArms; ++a) {
+    for (int j = 0; j < robot::kArmDof; ++j) {
+      const robot::JointDescription& joint = robot.arms[a].joints[static_cast<std::size_t>(j)];
+      walk[a][j] = joint.lower_rad + unit(rng) * (joint.upper_rad - joint.lower_rad);
+    }
+  }
   for (int i = 0; i < kSamples; ++i) {
     traj.t_s.push_back(i * kDtS);
     for (int a = 0; a < robot::kNumArms; ++a) {
-      robot::ArmJoints q;
-      for (int j = 0; j < robot::kArmDof; ++j) q[j] = angle(rng);
+      robot::ArmJoints& q = walk[a];
+      for (int j = 0; j < robot::kArmDof; ++j) {
+        const robot::JointDescription& joint = robot.arms[a].joints[static_cast<std::size_t>(j)];
+        q[j] = std::clamp(q[j] + step(rng), joint.lower_rad, joint.upper_rad);
+      }
       traj.q_rad[a].push_back(q);
       traj.gripper_opening_m[a].push_back(0.04 + 0.01 * angle(rng));
       traj.gripper_force_n[a].push_back(20.0 + angle(rng));
@@ -509,6 +526,53 @@ TEST_F(DemonstrationTest, TrajectoryRowWithMissingColumn) {
   text.erase(last_comma, line_end - last_comma);
   WriteText(dir / "trajectory.csv", text);
   ExpectLoadError(dir, {"trajectory.csv", "line 4", "sample 2", "expected 19 columns, got 18"});
+}
+
+// Issue 23: trajectory.csv with a joint at 50 rad (limit 0.76) loaded and the replay was then
+// silently slowed 5.8x; jumps of 25 rad/s loaded too; a single sample is no demonstration.
+TEST_F(DemonstrationTest, TrajectoryTheRobotCouldNotPerformIsRefused) {
+  const fs::path dir = SaveGood();
+  const std::string good = ReadText(dir / "trajectory.csv");
+  // Column 3 is the left arm's joint 2 (limits [-2.50, 0.76] rad). Sample 5 is line 7.
+  auto with_cell = [&](int line, int column, const std::string& value) {
+    std::stringstream in(good), out;
+    std::string row;
+    for (int l = 1; std::getline(in, row); ++l) {
+      if (l == line) {
+        std::vector<std::string> cells;
+        std::stringstream cs(row);
+        for (std::string c; std::getline(cs, c, ',');) cells.push_back(c);
+        cells[static_cast<std::size_t>(column - 1)] = value;
+        row.clear();
+        for (std::size_t c = 0; c < cells.size(); ++c) row += (c ? "," : "") + cells[c];
+      }
+      out << row << "\n";
+    }
+    return out.str();
+  };
+  WriteText(dir / "trajectory.csv", with_cell(7, 3, "50"));
+  ExpectLoadError(dir,
+                  {"trajectory.csv", "sample 5", "left joint 2", "50 rad", "outside its limits"});
+  // 25 rad/s between two samples 0.1 s apart: 2.5 rad more than the sample before, within the
+  // limits of joint 5 ([-5.06, 5.06] rad, limit 6.98 rad/s).
+  std::stringstream rows(good);
+  std::string line;
+  for (int l = 1; l <= 7; ++l) std::getline(rows, line);
+  std::stringstream cells(line);
+  std::string cell;
+  for (int c = 1; c <= 6; ++c) std::getline(cells, cell, ',');
+  const double q5 = std::stod(cell);
+  const double jumped = q5 > 0.0 ? q5 - 2.5 : q5 + 2.5;
+  WriteText(dir / "trajectory.csv", with_cell(7, 6, std::to_string(jumped)));
+  ExpectLoadError(dir, {"trajectory.csv", "sample 5", "left joint 5",
+                        "rad/s from the sample before", "faster than its limit"});
+  // One sample.
+  std::stringstream head(good);
+  std::string header, first;
+  std::getline(head, header);
+  std::getline(head, first);
+  WriteText(dir / "trajectory.csv", header + "\n" + first + "\n");
+  ExpectLoadError(dir, {"trajectory.csv", "1 sample(s); a demonstration needs at least 2"});
 }
 
 TEST_F(DemonstrationTest, TrajectoryNonNumericCell) {

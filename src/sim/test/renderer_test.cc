@@ -579,17 +579,21 @@ TEST(RenderRequest, LargerThanOffscreenBufferIsAClearError) {
   EXPECT_EQ(images.segmentation.rows, 720);
 }
 
-TEST(RenderRequest, OffscreenBufferBeyondGlLimitIsAClearError) {
+TEST(RenderRequest, OffscreenBufferBeyondTheBoundIsAClearError) {
+  // Refused by the options (kMaxOffscreenPx = 8192, within what llvmpipe allocates) before any
+  // GL call; the renderer's own GL_MAX_RENDERBUFFER_SIZE check stays behind it for drivers with
+  // a smaller limit.
   const Scene s = LoadScene(DownCameraXml(1.0, "<geom type=\"sphere\" size=\"0.1\"/>"));
   RenderOptions huge;
   huge.offscreen_width = 1 << 20;
   huge.offscreen_height = 64;
   try {
     Renderer renderer(s.m(), huge);
-    ADD_FAILURE() << "expected std::runtime_error";
-  } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("GL_MAX_RENDERBUFFER_SIZE"), std::string::npos)
+    ADD_FAILURE() << "expected std::invalid_argument";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("offscreen_width = 1048576"), std::string::npos)
         << e.what();
+    EXPECT_NE(std::string(e.what()).find("8192"), std::string::npos) << e.what();
   }
 }
 

@@ -232,6 +232,23 @@ TEST(World, ObjectPoseCanBeSet) {
   EXPECT_THROW(world.SetObjectPose("nope", X_RO), std::invalid_argument);
 }
 
+TEST(World, AMujocoWarningIsKeptAsThePhysicsProblem) {
+  // Sound physics says nothing; an object thrown beyond MuJoCo's range (|qpos| > 1e10) makes
+  // it warn ("bad qpos") and reset, which a trial must report as physics, never as a result.
+  World world(robot::DefaultRobotDescription(), LoadScene("default"), NoiselessOptions());
+  world.Advance(0.2);
+  EXPECT_EQ(world.physics_problem(), "");
+  world.SetObjectPose("box", Pose::FromTranslation(Eigen::Vector3d(1e11, 0.0, 0.0)));
+  world.Advance(0.1);
+  const std::string problem = world.physics_problem();
+  EXPECT_NE(problem.find("MuJoCo warning at t = "), std::string::npos) << problem;
+  EXPECT_NE(problem.find("QPOS"), std::string::npos) << problem;
+  EXPECT_NE(problem.find("unstable"), std::string::npos) << problem;
+  // The first problem stays the cause whatever follows.
+  world.Advance(0.1);
+  EXPECT_EQ(world.physics_problem(), problem);
+}
+
 // --- Camera models from WorldOptions (docs/camera.md, "Changing the camera models") ---------
 
 constexpr double kDegToRad = M_PI / 180.0;
