@@ -20,6 +20,7 @@
 #include "odil/report/run_report.h"
 #include "odil/report/video_writer.h"
 #include "odil/tasks/demonstrator.h"
+#include "odil/tasks/evaluator.h"
 #include "odil/tasks/task_spec.h"
 #include "odil/trial/trial.h"
 #include "odil/trial/trial_config.h"
@@ -185,6 +186,7 @@ struct DemoArgs {
   std::uint64_t seed = 0;
   bool force = false;
   bool quiet = false;
+  bool keep_failed = false;  // Write a demo whose task predicate failed (for debugging a task).
 };
 
 void RunDemo(const DemoArgs& args) {
@@ -206,6 +208,9 @@ void RunDemo(const DemoArgs& args) {
   options.seed = args.seed;
   InterruptGuard interrupt;
   options.stop = &g_stop;
+  // The task's success predicate is evaluated on the demonstration itself (issue 23: a user's
+  // own task must say whether its demo did the task before any trial is run).
+  const tasks::StartPoses start_poses = tasks::RecordStartPoses(*world, task.success);
   progress("demonstrating: bottleneck, captures, script (Ctrl-C stops, nothing is written)");
   const tasks::DemonstratorResult recorded = tasks::RecordDemonstration(*world, task, options);
   if (recorded.status == tasks::DemonstratorStatus::kInterrupted) {
@@ -222,6 +227,16 @@ void RunDemo(const DemoArgs& args) {
                              " broke during the demonstration (" + world->physics_problem() +
                              "); nothing written");
   }
+  progress("checking the task's success predicate on the demonstration");
+  const tasks::Outcome verdict = tasks::Evaluate(*world, task, &start_poses);
+  if (!world->physics_problem().empty()) {
+    throw std::runtime_error("the simulation of " + task.name + " broke while checking the demo (" +
+                             world->physics_problem() + "); nothing written");
+  }
+  if (!verdict.success && !args.keep_failed) {
+    throw std::runtime_error("the demonstration of " + task.name + " did not achieve the task: " +
+                             verdict.reason + "; nothing written (--keep-failed writes it anyway)");
+  }
   demo::SaveDemonstration(recorded.demonstration, args.out, args.force,
                           {args.task_file, args.config});
   // What the demo was recorded with (only its world section applies), beside the demo.
@@ -231,6 +246,10 @@ void RunDemo(const DemoArgs& args) {
   std::printf("demo of %s written to %s: %.1f s of motion, %zu samples, paradigm %s\n",
               task.name.c_str(), args.out.c_str(), d.trajectory.duration_s(), d.trajectory.size(),
               coordination::ToString(d.plan.paradigm));
+  const std::string verdict_text =
+      verdict.success ? "achieved, held " + std::to_string(verdict.held_s).substr(0, 4) + " s"
+                      : "NOT achieved (kept with --keep-failed): " + verdict.reason;
+  std::printf("  task predicate on the demo: %s\n", verdict_text.c_str());
   for (int a = 0; a < robot::kNumArms; ++a) {
     for (const coordination::Primitive& p : d.plan.primitives[a]) {
       std::printf("  %-5s %-9s %5.1f - %5.1f s%s\n", robot::ToString(static_cast<robot::Arm>(a)),
@@ -334,6 +353,8 @@ void RegisterTaskCommands(CLI::App& app) {
         "render) is used");
     cmd->add_flag("--force", args->force, "Replace an existing --out folder");
     cmd->add_flag("--quiet", args->quiet, "No progress lines");
+    cmd->add_flag("--keep-failed", args->keep_failed,
+                  "Write the demo even if the task's success predicate fails on it");
     cmd->callback([args] { RunDemo(*args); });
   }
   {

@@ -23,4 +23,16 @@ sed -e 's/max_tilt_deg: 5/max_tilt_dg: 5/' -e "s|file: objects/tray.yaml|file: $
   "$EXAMPLE/lift_tray.yaml" > "$WORK/broken.yaml"
 expect_fail "max_tilt_dg" "$ODIL" demo --task-file "$WORK/broken.yaml" --out "$WORK/d2" --quiet
 [ ! -e "$WORK/d2" ] || fail "a refused demo left a folder behind"
+
+# A demo that does not achieve its own task is refused, with the predicate's verdict (issue 23):
+# the same task asking for the tray 50 cm up, which the scripted 8 cm lift never reaches.
+sed -e 's/height: 0.07}}/height: 0.5}}/' -e "s|file: objects/tray.yaml|file: $EXAMPLE/objects/tray.yaml|" \
+  "$EXAMPLE/lift_tray.yaml" > "$WORK/too_high.yaml"
+grep -q "height: 0.5}}" "$WORK/too_high.yaml" || fail "the test's edit of the task file did not apply"
+expect_fail "did not achieve the task" "$ODIL" demo --task-file "$WORK/too_high.yaml" --out "$WORK/d3" --quiet
+[ ! -e "$WORK/d3" ] || fail "a failed demo was written"
+"$ODIL" demo --task-file "$WORK/too_high.yaml" --out "$WORK/d3" --keep-failed --quiet > "$WORK/d3.log"
+grep -q "NOT achieved" "$WORK/d3.log" || fail "--keep-failed did not say the predicate failed"
+[ -s "$WORK/d3/demo.yaml" ] || fail "--keep-failed wrote no demo"
+grep -q "task predicate on the demo: achieved" "$WORK/demo.log" || fail "the good demo's verdict is missing"
 echo ok
