@@ -14,6 +14,7 @@
 
 #include "odil/camera/image_io.h"
 #include "odil/config/output_dir.h"
+#include "odil/config/user_path.h"
 #include "odil/config/yaml_node.h"
 #include "odil/robot/description.h"
 
@@ -282,6 +283,12 @@ std::string EmitYaml(const Demonstration& demo, const std::array<double, 2>& dep
 // --- Reading helpers ---------------------------------------------------------------------------
 
 void RequireMap(const YamlNode& node) {
+  if (node.path().empty() && (!node.IsDefined() || node.raw().IsNull())) {
+    // The whole file: "missing required field" would name no field (issue 23).
+    node.Fail(
+        "the file is empty (a demo.yaml holds format_version, task, servo_arm, X_RB, "
+        "bottleneck_state, cameras, trajectory and plan; docs/demo-format.md)");
+  }
   if (!node.IsDefined()) node.Fail("missing required field");
   if (!node.IsMap()) node.Fail("expected a map");
 }
@@ -569,6 +576,8 @@ JointTrajectory ReadTrajectoryCsv(const std::string& path) {
   if (!std::getline(in, line)) {
     throw ConfigError(path + ": file is empty (expected a header row: " + Join(columns, ",") + ")");
   }
+  // A UTF-8 byte-order mark, as spreadsheet programs write it, is not part of the first name.
+  if (line.rfind("\xEF\xBB\xBF", 0) == 0) line.erase(0, 3);
   const std::vector<std::string> header = SplitCsvLine(line);
   if (header.size() != columns.size()) {
     throw ConfigError(path + ": line 1 (header): expected " + std::to_string(columns.size()) +
@@ -663,13 +672,26 @@ void SaveDemonstration(const Demonstration& demo, const fs::path& dir, bool forc
 }
 
 Demonstration LoadDemonstration(const fs::path& dir) {
-  std::error_code ec;
-  if (!fs::exists(dir, ec)) throw ConfigError(dir.string() + ": demo folder does not exist");
-  if (!fs::is_directory(dir, ec)) throw ConfigError(dir.string() + ": is not a demo folder");
+  // A file, a FIFO or a loop of links is named as what it is, not as "does not exist".
+  const config::PathStatus status = config::InspectPath(dir);
+  switch (status.kind) {
+    case config::PathKind::kMissing:
+      throw ConfigError(dir.string() + ": demo folder does not exist");
+    case config::PathKind::kUnreadable:
+      throw ConfigError(config::ShownText(dir.string()) + ": cannot be inspected: " + status.error);
+    case config::PathKind::kRegularFile:
+    case config::PathKind::kOther:
+      throw ConfigError(dir.string() + ": is a file, not a demo folder (a demo is a folder " +
+                        "holding demo.yaml)");
+    case config::PathKind::kDirectory:
+      break;
+  }
   const fs::path yaml_path = dir / kYamlFile;
-  if (!fs::is_regular_file(yaml_path, ec)) {
+  const std::string yaml_problem = config::RegularFileProblem(yaml_path);
+  if (yaml_problem == "does not exist") {
     throw ConfigError(yaml_path.string() + ": missing (every demo folder has a demo.yaml)");
   }
+  if (!yaml_problem.empty()) throw ConfigError(yaml_path.string() + ": " + yaml_problem);
   const YamlNode root = YamlNode::LoadFile(yaml_path.string());
   RequireMap(root);
 

@@ -15,6 +15,7 @@
 #include "odil/kinematics/arm_model.h"
 #include "odil/perception/random_seed.h"
 #include "odil/playback/recording.h"
+#include "odil/robot/description.h"
 #include "odil/servo/dinobot_servo.h"
 #include "odil/servo/global_open_loop_servo.h"
 #include "odil/servo/robotap_servo.h"
@@ -234,6 +235,40 @@ std::unique_ptr<servo::VisualServo> MakeServo(const servo::BottleneckViews& view
   throw std::invalid_argument("unknown method");
 }
 
+namespace {
+
+// Fields of a demo that must agree with each other and with the task (issue 23: a plan whose
+// paradigm is not the task's, or an X_RB that is not where bottleneck_state puts the TCP, loaded
+// and was replayed). The load-time checks of demo::LoadDemonstration cover each file alone;
+// these need the task and the robot's kinematics. X_RB is FK(bottleneck_state) when recorded:
+// 0.1 mm / 1 mrad allows for an X_RB written with fewer digits by another tool.
+void CheckDemoAgreesWithItself(const demo::Demonstration& demo, const tasks::TaskSpec& task) {
+  if (demo.plan.paradigm != task.paradigm) {
+    throw config::ConfigError(std::string("the demonstration's plan.paradigm is ") +
+                              coordination::ToString(demo.plan.paradigm) + ", the task " +
+                              task.name + "'s is " + coordination::ToString(task.paradigm) +
+                              " (demo.yaml plan.paradigm)");
+  }
+  const kinematics::ArmModel model =
+      kinematics::ArmModel::FromDescription(robot::DefaultRobotDescription(), demo.servo_arm);
+  const Pose X_RB_fk =
+      model.TcpPose(demo.bottleneck_state.position_rad[robot::Index(demo.servo_arm)]);
+  constexpr double kToleranceM = 1e-4, kToleranceRad = 1e-3;
+  const double dt_m = geometry::TranslationDistance(X_RB_fk, demo.X_RB);
+  const double dr_rad = geometry::RotationDistance(X_RB_fk, demo.X_RB);
+  if (dt_m > kToleranceM || dr_rad > kToleranceRad) {
+    char buffer[256];
+    std::snprintf(buffer, sizeof(buffer),
+                  "the demonstration's X_RB is %.2f mm / %.3f deg from the TCP pose its "
+                  "bottleneck_state gives (forward kinematics of the %s arm; demo.yaml X_RB, "
+                  "bottleneck_state)",
+                  1e3 * dt_m, dr_rad * 180.0 / M_PI, robot::ToString(demo.servo_arm));
+    throw config::ConfigError(buffer);
+  }
+}
+
+}  // namespace
+
 TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& task,
                      const TrialOptions& options, const TrialProgress& progress) {
   const auto wall_start = std::chrono::steady_clock::now();
@@ -247,6 +282,7 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
   if (demo.servo_arm != task.servo_arm) {
     throw std::invalid_argument("the demonstration's servo arm differs from the task's");
   }
+  CheckDemoAgreesWithItself(demo, task);
   TrialResult result;
   result.task = task.name;
   result.method = options.method;

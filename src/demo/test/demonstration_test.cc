@@ -407,6 +407,32 @@ TEST_F(DemonstrationTest, MissingFolder) {
   ExpectLoadError(root_ / "nope", {"nope", "does not exist"});
 }
 
+// Issue 23: a file, FIFO or loop of links given as --demo was reported as "does not exist"; an
+// empty demo.yaml as "missing required field" naming no field; a trajectory.csv saved with a
+// UTF-8 byte-order mark as "column 1 is 't_s', expected 't_s'".
+TEST_F(DemonstrationTest, WhatIsAtTheDemoPathIsNamed) {
+  WriteText(root_ / "a_file", "x");
+  ExpectLoadError(root_ / "a_file", {"a_file", "is a file, not a demo folder"});
+  fs::create_symlink(root_ / "loop_b", root_ / "loop_a");
+  fs::create_symlink(root_ / "loop_a", root_ / "loop_b");
+  ExpectLoadError(root_ / "loop_a", {"loop_a", "cannot be inspected"});
+  const fs::path dir = SaveGood();
+  WriteText(dir / "demo.yaml", "");
+  ExpectLoadError(dir, {"demo.yaml", "the file is empty", "format_version"});
+  fs::remove(dir / "demo.yaml");
+  fs::create_directory(dir / "demo.yaml");
+  ExpectLoadError(dir, {"demo.yaml", "is a folder"});
+}
+
+TEST_F(DemonstrationTest, TrajectoryWithAByteOrderMarkLoads) {
+  const fs::path dir = SaveGood();
+  const Demonstration before = LoadDemonstration(dir);
+  WriteText(dir / "trajectory.csv", "\xEF\xBB\xBF" + ReadText(dir / "trajectory.csv"));
+  const Demonstration after = LoadDemonstration(dir);
+  EXPECT_EQ(after.trajectory.t_s, before.trajectory.t_s);
+  EXPECT_EQ(after.trajectory.q_rad[0], before.trajectory.q_rad[0]);
+}
+
 TEST_F(DemonstrationTest, MissingYaml) {
   const fs::path dir = SaveGood();
   fs::remove(dir / "demo.yaml");

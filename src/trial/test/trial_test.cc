@@ -12,6 +12,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "odil/kinematics/arm_model.h"
 #include "odil/tasks/demonstrator.h"
 #include "odil/trial/trial.h"
 
@@ -96,6 +97,12 @@ demo::Demonstration CameraOnlyDemo(const tasks::TaskSpec& task, const sim::World
   demo.global.frame.intrinsics = world.camera_intrinsics(0);
   demo.wrist.camera = world.camera_name(1);
   demo.wrist.frame.intrinsics = world.camera_intrinsics(1);
+  // Consistent with itself and the task (RunTrial checks it): the task's paradigm, X_RB at
+  // FK(bottleneck_state).
+  demo.plan.paradigm = task.paradigm;
+  demo.plan.servo_arm = task.servo_arm;
+  demo.X_RB = kinematics::ArmModel::FromDescription(world.robot_description(), task.servo_arm)
+                  .TcpPose(demo.bottleneck_state.position_rad[robot::Index(task.servo_arm)]);
   return demo;
 }
 
@@ -156,6 +163,41 @@ TEST(Trial, RefusesACameraThatDiffersFromTheDemo) {
   options.world = small_wrist;
   err = InvalidArgumentOf([&] { (void)RunTrial(demo, task, options); });
   EXPECT_NE(err.find("world.cameras.d405"), std::string::npos) << err;
+}
+
+// Issue 23: a demo whose plan has another paradigm than the task, or whose X_RB is not where its
+// bottleneck_state puts the TCP, loaded and was replayed.
+TEST(Trial, RefusesADemoThatDisagreesWithItselfOrTheTask) {
+  const tasks::TaskSpec task = tasks::LoadTask("insert_pencil");
+  sim::WorldOptions recorded;
+  recorded.sensor_noise = false;
+  const sim::World demo_world(robot::DefaultRobotDescription(), task.scene, recorded);
+  auto error_of = [&](const demo::Demonstration& demo) {
+    try {
+      TrialOptions options;
+      options.world = recorded;
+      options.world.cameras.d405.width =
+          424;  // Fails later, at the camera check, if it gets there.
+      options.world.cameras.d405.height = 240;
+      (void)RunTrial(demo, task, options);
+    } catch (const std::exception& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  demo::Demonstration demo = CameraOnlyDemo(task, demo_world);
+  EXPECT_NE(error_of(demo).find("world.cameras.d405"), std::string::npos);  // Consistent: past.
+  demo.plan.paradigm = coordination::Paradigm::kActAct;
+  std::string err = error_of(demo);
+  EXPECT_NE(err.find("plan.paradigm is act-act, the task insert_pencil's is stabilize-act"),
+            std::string::npos)
+      << err;
+  demo = CameraOnlyDemo(task, demo_world);
+  demo.X_RB = demo.X_RB * geometry::Pose::FromTranslation(Eigen::Vector3d(0.005, 0.0, 0.0));
+  err = error_of(demo);
+  EXPECT_NE(err.find("X_RB is 5.00 mm / 0.000 deg from the TCP pose its bottleneck_state gives"),
+            std::string::npos)
+      << err;
 }
 
 }  // namespace
