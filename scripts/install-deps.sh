@@ -9,7 +9,7 @@ PACKAGES=(
   libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libspdlog-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libavformat-dev libavcodec-dev libswscale-dev libavutil-dev chromium
-  nodejs clang-14 libclang-rt-14-dev
+  nodejs clang-14 libclang-rt-14-dev libomp-dev
 )
 # The learned-matcher reference test (docs/learned-matcher.md) runs the ONNX models with the npm
 # package onnxruntime-node, pinned in tests/reference/package-lock.json. Guarded: skipped (the

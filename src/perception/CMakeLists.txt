@@ -18,7 +18,8 @@ endif()
 # XFeat's backbone runs through OpenCV DNN (issue 8); only perception needs the dnn module.
 find_package(OpenCV REQUIRED COMPONENTS dnn)
 target_link_libraries(odil_perception PRIVATE opencv_dnn)
-# OpenMP's API, to run Open3D on one thread (random_seed.h: deterministic sums).
+# OpenMP's API, to run Open3D on one thread (random_seed.h: deterministic sums); with clang
+# (the fuzz build configures every module) it needs libomp-dev (scripts/install-deps.sh).
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 target_link_libraries(odil_perception PRIVATE OpenMP::OpenMP_CXX)
 # The ONNX reference test runs tests/reference/run_onnx.js from the source tree.
