@@ -233,4 +233,12 @@ std::string LoadAverage() {
   return a.empty() ? "" : a + " " + b + " " + c;
 }
 
+std::string MethodLabel(const std::string& method) {
+  if (method == "odil") return "ODIL";
+  if (method == "fgr_icp") return "FGR+ICP";
+  if (method == "dinobot") return "DINOBot";
+  if (method == "robotap") return "RoboTAP";
+  return method;
+}
+
 }  // namespace odil::app

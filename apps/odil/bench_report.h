@@ -93,6 +93,10 @@ void WriteBenchResults(const std::vector<BenchTable>& tables, const config::Outp
 /// empty. Sorts a copy.
 double Percentile(std::vector<double> values, double p);
 
+/// A method's name in tables: "odil" -> "ODIL", "fgr_icp" -> "FGR+ICP", "dinobot" ->
+/// "DINOBot", "robotap" -> "RoboTAP"; anything else as given.
+std::string MethodLabel(const std::string& method);
+
 /// Best-effort description of the machine for the notes: CPU model and load averages (Linux
 /// /proc; empty strings elsewhere).
 std::string CpuModel();

@@ -147,8 +147,12 @@ SceneScore ScoreScene(const demo::Demonstration& demo, const tasks::TaskSpec& ta
   Pose X_RO_demo;
   std::unique_ptr<sim::World> world =
       tasks::MakeTestWorld(task, &placement, world_options, &X_RO_demo);
+  // The true demo bottleneck: the robot's kinematic errors put demo.X_RB (FK of the readings)
+  // about a millimetre off (reality.robot), as in trial::RunTrial.
+  const Pose X_RB_true =
+      world->TrueTcpPoseAtReading(task.servo_arm, demo.bottleneck_state.q(task.servo_arm));
   const Pose X_RBt_true =
-      tasks::TrueTestBottleneck(X_RO_demo, world->ObjectPose(task.task_object), demo.X_RB);
+      tasks::TrueTestBottleneck(X_RO_demo, world->ObjectPose(task.task_object), X_RB_true);
   const sim::Capture capture = world->CaptureCamera(0, /*with_labels=*/true);
   const int object = static_cast<int>(world->scene().FindObject(task.task_object).value());
   s.visible_fraction =

@@ -250,14 +250,6 @@ std::optional<json> DoneResult(const fs::path& out, const TrialId& id) {
   return std::nullopt;
 }
 
-std::string MethodLabel(const std::string& method) {
-  if (method == "odil") return "ODIL";
-  if (method == "fgr_icp") return "FGR+ICP";
-  if (method == "dinobot") return "DINOBot";
-  if (method == "robotap") return "RoboTAP";
-  return method;
-}
-
 // --- Set-up ----------------------------------------------------------------------------------
 
 Manifest ManifestFromArgs(const BenchTasksArgs& args) {

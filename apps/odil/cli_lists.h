@@ -19,4 +19,11 @@ inline std::vector<std::string> SplitList(const std::vector<std::string>& items)
   return out;
 }
 
+/// "a,b,c": the inverse of SplitList for one option value.
+inline std::string JoinList(const std::vector<std::string>& parts) {
+  std::string out;
+  for (const std::string& part : parts) out += (out.empty() ? "" : ",") + part;
+  return out;
+}
+
 }  // namespace odil::app

@@ -27,6 +27,8 @@ void RegisterBenchRealdata(CLI::App& bench);
 void RegisterBenchTasks(CLI::App& bench);
 /// `odil bench stage1` (apps/odil/bench_stage1.cc).
 void RegisterBenchStage1(CLI::App& bench);
+/// `odil bench ablate` (apps/odil/bench_ablate.cc): what each effect of real hardware costs.
+void RegisterBenchAblate(CLI::App& bench);
 /// `odil pose` (apps/odil/pose_command.cc).
 void RegisterPoseCommand(CLI::App& app);
 /// `odil config show` (apps/odil/config_command.cc).

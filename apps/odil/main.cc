@@ -42,6 +42,7 @@ int main(int argc, char** argv) {
   odil::app::RegisterBenchRealdata(*bench);
   odil::app::RegisterBenchTasks(*bench);
   odil::app::RegisterBenchStage1(*bench);
+  odil::app::RegisterBenchAblate(*bench);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -220,19 +220,24 @@ void RunDemo(const DemoArgs& args) {
     throw std::runtime_error("the demonstrator could not perform " + task.name + ": " +
                              recorded.message);
   }
-  if (!world->physics_problem().empty()) {
-    // The task author must hear of it (issue 23: 92 resting contacts filled MuJoCo's buffer and
-    // the grippers closed through the bar, with one line on stderr).
-    throw std::runtime_error("the simulation of " + task.name +
-                             " broke during the demonstration (" + world->physics_problem() +
-                             "); nothing written");
-  }
+  // The task author must hear of a broken simulation (issue 23: 92 resting contacts filled
+  // MuJoCo's buffer and the grippers closed through the bar, with one line on stderr) and of
+  // arms that ran into each other (the script's paths cross).
+  const auto refuse_broken_world = [&](const char* when) {
+    if (!world->physics_problem().empty()) {
+      throw std::runtime_error("the simulation of " + task.name + " broke " + when + " (" +
+                               world->physics_problem() + "); nothing written");
+    }
+    if (!world->arm_collision().empty()) {
+      throw std::runtime_error("in the demonstration of " + task.name + " " +
+                               world->arm_collision() + " (" + when +
+                               "): the script's paths cross; nothing written");
+    }
+  };
+  refuse_broken_world("during the demonstration");
   progress("checking the task's success predicate on the demonstration");
   const tasks::Outcome verdict = tasks::Evaluate(*world, task, &start_poses);
-  if (!world->physics_problem().empty()) {
-    throw std::runtime_error("the simulation of " + task.name + " broke while checking the demo (" +
-                             world->physics_problem() + "); nothing written");
-  }
+  refuse_broken_world("while checking the demo");
   if (!verdict.success && !args.keep_failed) {
     throw std::runtime_error("the demonstration of " + task.name + " did not achieve the task: " +
                              verdict.reason + "; nothing written (--keep-failed writes it anyway)");

@@ -194,6 +194,7 @@ std::string EmitYaml(const Demonstration& demo, const std::array<double, 2>& dep
   out << YAML::Key << "format_version" << YAML::Value << kFormatVersion;
   out << YAML::Key << "task" << YAML::Value << demo.task;
   out << YAML::Key << "created_by" << YAML::Value << demo.created_by;
+  if (!demo.sim_lab.empty()) out << YAML::Key << "sim_lab" << YAML::Value << demo.sim_lab;
   out << YAML::Key << "servo_arm" << YAML::Value << robot::ToString(demo.servo_arm);
   out << YAML::Key << "X_RB" << YAML::Value;
   EmitPose(out, demo.X_RB);
@@ -704,11 +705,12 @@ Demonstration LoadDemonstration(const fs::path& dir) {
     version.Fail("unknown format version " + std::to_string(demo.format_version) +
                  " (this odil reads version " + std::to_string(kFormatVersion) + ")");
   }
-  root.CheckKeys({"format_version", "task", "created_by", "servo_arm", "X_RB", "bottleneck_state",
-                  "cameras", "trajectory", "plan"});
+  root.CheckKeys({"format_version", "task", "created_by", "sim_lab", "servo_arm", "X_RB",
+                  "bottleneck_state", "cameras", "trajectory", "plan"});
   demo.task = root["task"].AsString();
   if (demo.task.empty()) root["task"].Fail("task name is empty");
   demo.created_by = root.StringOr("created_by", "");
+  demo.sim_lab = root.StringOr("sim_lab", "");
   demo.servo_arm = ReadArm(root["servo_arm"]);
   demo.X_RB = ReadPose(root["X_RB"]);
   demo.bottleneck_state = ReadJointState(root["bottleneck_state"]);

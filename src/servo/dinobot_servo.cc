@@ -251,8 +251,10 @@ StepRecord DinoBotServo::Step(const StepInputs& in) {
     } else {
       lost_steps_ = 0;
       const Pose X_RE = model_.TcpPose(q);
-      // Eq. (3): where the TCP must go for the wrist camera to see what it saw at the bottleneck.
-      Pose X_RBt = perception::BottleneckFromWristEstimate(X_RE, in.X_ECw, *X_CwCwB);
+      // Eq. (3): where the TCP must go for the wrist camera to see what it saw at the bottleneck,
+      // from where the camera was when the frame was taken (StepInputs::wrist_joint_state).
+      Pose X_RBt = perception::BottleneckFromWristEstimate(
+          model_.TcpPose(in.wrist_joint_state.q(views_.servo_arm)), in.X_ECw, *X_CwCwB);
       if (!options_.six_dof) X_RBt = ConstrainToFourDof(X_RBt, views_.X_RB);
       record.X_RBt_estimate = X_RBt;
       record.error_translation_m = geometry::TranslationDistance(X_RE, X_RBt);

@@ -4,6 +4,27 @@
 
 namespace odil::servo {
 
+robot::JointState JointStateAt(const std::deque<robot::JointState>& history, double stamp_s) {
+  if (history.empty()) throw std::invalid_argument("JointStateAt: no readings");
+  if (stamp_s <= history.front().stamp_s) return history.front();
+  if (stamp_s >= history.back().stamp_s) return history.back();
+  std::size_t i = 1;
+  while (history[i].stamp_s < stamp_s) ++i;
+  const robot::JointState& a = history[i - 1];
+  const robot::JointState& b = history[i];
+  const double s = (stamp_s - a.stamp_s) / (b.stamp_s - a.stamp_s);
+  robot::JointState out = a;
+  for (int arm = 0; arm < robot::kNumArms; ++arm) {
+    out.position_rad[arm] = a.position_rad[arm] + s * (b.position_rad[arm] - a.position_rad[arm]);
+    out.velocity_rad_s[arm] =
+        a.velocity_rad_s[arm] + s * (b.velocity_rad_s[arm] - a.velocity_rad_s[arm]);
+    out.gripper_opening_m[arm] =
+        a.gripper_opening_m[arm] + s * (b.gripper_opening_m[arm] - a.gripper_opening_m[arm]);
+  }
+  out.stamp_s = stamp_s;
+  return out;
+}
+
 ServoRunResult RunServo(VisualServo& servo, robot::Robot& robot,
                                   robot::RgbdCamera& global_camera,
                                   robot::RgbdCamera& wrist_camera,
@@ -23,6 +44,9 @@ ServoRunResult RunServo(VisualServo& servo, robot::Robot& robot,
   robot.CommandJointTargets(other, start.q(other));  // Hold the other arm where it is.
 
   camera::RgbdFrame global_frame, wrist_frame;
+  // The last second of readings at 10 Hz: the oldest frame age is well below it.
+  constexpr std::size_t kReadingHistory = 10;
+  std::deque<robot::JointState> readings;
   while (!servo.done()) {
     if (options.stop != nullptr && options.stop->load()) {
       robot.Stop();
@@ -32,6 +56,9 @@ ServoRunResult RunServo(VisualServo& servo, robot::Robot& robot,
     StepInputs in;
     in.joint_state = robot.ReadJointState();
     in.t_s = in.joint_state.stamp_s;
+    in.wrist_joint_state = in.joint_state;
+    readings.push_back(in.joint_state);
+    if (readings.size() > kReadingHistory) readings.pop_front();
     if (servo.WantsGlobalFrame(in.t_s)) {
       const robot::GrabStatus grabbed = global_camera.Grab(&global_frame);
       if (grabbed.ok) in.global = &global_frame;
@@ -39,7 +66,10 @@ ServoRunResult RunServo(VisualServo& servo, robot::Robot& robot,
     in.X_RCg = global_camera.calibrated_extrinsics();
     if (servo.WantsWristFrame()) {
       const robot::GrabStatus grabbed = wrist_camera.Grab(&wrist_frame);
-      if (grabbed.ok) in.wrist = &wrist_frame;
+      if (grabbed.ok) {
+        in.wrist = &wrist_frame;
+        in.wrist_joint_state = JointStateAt(readings, wrist_frame.stamp_s);
+      }
     }
     in.X_ECw = wrist_camera.calibrated_extrinsics();
     StepRecord record = servo.Step(in);

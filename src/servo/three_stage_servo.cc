@@ -199,10 +199,10 @@ void ThreeStageServo::Stage1(const StepInputs& in, const Pose& X_RE, StepRecord*
   if (in.wrist != nullptr) {
     const auto estimate = WristEstimate(in, record);
     if (estimate && estimate->num_inliers >= options_.stage2_min_inliers) {
-      wrist_window_.push_back(
-          {ConstrainToFourDof(perception::BottleneckFromWristEstimate(X_RE, in.X_ECw,
-                                                                      estimate->X_CwCwB)),
-           estimate->num_inliers});
+      wrist_window_.push_back({ConstrainToFourDof(perception::BottleneckFromWristEstimate(
+                                   model_.TcpPose(in.wrist_joint_state.q(views_.servo_arm)),
+                                   in.X_ECw, estimate->X_CwCwB)),
+                               estimate->num_inliers});
       while (static_cast<int>(wrist_window_.size()) > options_.stability_window) {
         wrist_window_.pop_front();
       }
@@ -426,11 +426,13 @@ void ThreeStageServo::Stage2(const StepInputs& in, const Pose& X_RE, StepRecord*
   if (in.wrist != nullptr) {
     const auto estimate = WristEstimate(in, record);
     if (estimate) {
+      // Lifted from where the camera was when the frame was taken (StepInputs).
+      const Pose X_RE_frame = model_.TcpPose(in.wrist_joint_state.q(views_.servo_arm));
       const Pose z = ConstrainToFourDof(
-          perception::BottleneckFromWristEstimate(X_RE, in.X_ECw, estimate->X_CwCwB));
+          perception::BottleneckFromWristEstimate(X_RE_frame, in.X_ECw, estimate->X_CwCwB));
       geometry::Matrix6d R = options_.wrist_covariance_scale *
                              perception::BottleneckCovarianceFromWristEstimate(
-                                 X_RE, in.X_ECw, estimate->X_CwCwB, estimate->covariance);
+                                 X_RE_frame, in.X_ECw, estimate->X_CwCwB, estimate->covariance);
       for (int i = 0; i < 3; ++i) {
         R(i, i) = std::max(R(i, i), options_.wrist_min_std_m * options_.wrist_min_std_m);
         R(i + 3, i + 3) =

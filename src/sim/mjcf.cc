@@ -77,15 +77,22 @@ void AddMaterial(const MaterialSpec& m, const std::string& full_name, std::uint6
          << "\"" << (m.cube ? "" : " texuniform=\"true\"") << "/>\n";
 }
 
-// Collision groups: robot links (contype 1) do not collide with each other (adjacent capsules
-// overlap by construction; self-collision is the planner's job), but fingers, objects and the
-// table (contype/conaffinity 2) collide with everything.
-constexpr const char* kLinkContact = "contype=\"1\" conaffinity=\"2\"";
+// Collision groups: robot links (contype bit 1) do not collide with the links of their own arm
+// (adjacent capsules overlap by construction; self-collision is the planner's job), but fingers,
+// objects and the table (contype/conaffinity 2) collide with everything. With arm collisions
+// (reality.hands), each arm's links also carry their arm's bit (4 left, 8 right) and take the
+// other arm's bit as affinity, so the arms are solid to each other.
 constexpr const char* kWorldContact = "contype=\"2\" conaffinity=\"3\"";
+
+std::string LinkContact(Arm arm, bool arm_collisions) {
+  if (!arm_collisions) return "contype=\"1\" conaffinity=\"2\"";
+  return arm == Arm::kLeft ? "contype=\"5\" conaffinity=\"10\"" : "contype=\"9\" conaffinity=\"6\"";
+}
 
 void WriteArm(const robot::ArmDescription& arm, const MjcfOptions& opt, std::ostringstream& body,
               std::ostringstream& actuators) {
   const std::string prefix = robot::ToString(arm.arm);
+  const std::string link_contact = LinkContact(arm.arm, opt.arm_collisions);
   const std::string rgba = arm.arm == Arm::kLeft ? "0.85 0.85 0.88 1" : "0.8 0.8 0.83 1";
   std::string indent = "    ";
   for (int i = 0; i < robot::kArmDof; ++i) {
@@ -102,7 +109,7 @@ void WriteArm(const robot::ArmDescription& arm, const MjcfOptions& opt, std::ost
     body << indent << "  <geom name=\"" << prefix << "/link" << i + 1
          << "\" type=\"capsule\" fromto=\"0 0 0 " << Vec(end) << "\" size=\""
          << Num(j.link_radius_m) << "\" mass=\"" << Num(j.link_mass_kg) << "\" rgba=\"" << rgba
-         << "\" " << kLinkContact << "/>\n";
+         << "\" " << link_contact << "/>\n";
     // Position servo: tau = kp (q* - q); the joint's damping (integrated implicitly, so stable
     // at any gain) supplies -kd qd, and World adds the feedforward kd qd* and gravity.
     actuators << "    <position name=\"" << name << "\" joint=\"" << name << "\" kp=\""
@@ -118,7 +125,7 @@ void WriteArm(const robot::ArmDescription& arm, const MjcfOptions& opt, std::ost
   const double finger_base_z = g.X_gripper_tcp.translation().z() - 0.5 * g.finger_length_m;
   body << indent << "  <geom name=\"" << prefix << "/gripper_base\" type=\"box\" size=\"0.025 0.03 "
        << Num(0.5 * finger_base_z) << "\" pos=\"0 0 " << Num(0.5 * finger_base_z)
-       << "\" mass=\"0.2\" rgba=\"0.35 0.35 0.4 1\" " << kLinkContact << "/>\n";
+       << "\" mass=\"0.2\" rgba=\"0.35 0.35 0.4 1\" " << link_contact << "/>\n";
   body << indent << "  <site name=\"" << prefix << "/tcp\" " << PoseAttrs(g.X_gripper_tcp)
        << " size=\"0.004\" rgba=\"1 0 0 0\"/>\n";
   for (const robot::MountedCameraDescription& cam : arm.cameras) {
@@ -134,7 +141,7 @@ void WriteArm(const robot::ArmDescription& arm, const MjcfOptions& opt, std::ost
          << "_housing\" type=\"box\" size=\"0.021 0.0115 0.012\" "
          << PoseAttrs(g.X_gripper_tcp * cam.X_tcp_camera *
                       Pose::FromTranslation(Eigen::Vector3d(0, 0, -0.014)))
-         << " mass=\"0.05\" rgba=\"0.15 0.15 0.15 1\" " << kLinkContact << "/>\n";
+         << " mass=\"0.05\" rgba=\"0.15 0.15 0.15 1\" " << link_contact << "/>\n";
   }
   const double half_t = 0.5 * g.finger_thickness_m;
   for (int f = 0; f < 2; ++f) {
@@ -224,7 +231,7 @@ GeneratedModel GenerateWorldMjcf(const robot::RobotDescription& robot,
   world << "    <body name=\"robot\" " << PoseAttrs(X_WR) << ">\n";
   world << "      <geom name=\"torso\" type=\"box\" size=\"" << Vec(robot.torso_half_size)
         << "\" pos=\"" << Vec(robot.torso_center) << "\" rgba=\"0.75 0.75 0.78 1\" "
-        << kLinkContact << "/>\n";
+        << "contype=\"1\" conaffinity=\"2\"/>\n";
   for (const robot::ArmDescription& arm : robot.arms) {
     WriteArm(arm, opt, world, actuators);
     // The two pads of one gripper touch only through a held object.

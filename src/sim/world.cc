@@ -1,6 +1,7 @@
 #include "odil/sim/world.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <stdexcept>
@@ -8,6 +9,7 @@
 #include "odil/config/yaml_node.h"
 #include "odil/geometry/so3.h"
 #include "odil/sim/mujoco_conversions.h"
+#include "opencv2/imgproc.hpp"
 
 namespace odil::sim {
 
@@ -97,6 +99,7 @@ void WorldOptions::Validate() const {
   if (!(mjcf.timestep_s >= 1e-4 && mjcf.timestep_s <= control_period_s)) {
     throw config::ConfigError("physics timestep must be within [1e-4 s, the control period]");
   }
+  reality.Validate();
   wrist_calibration_error.Validate("wrist_calibration_error");
   global_calibration_error.Validate("global_calibration_error");
   render.Validate();
@@ -165,7 +168,8 @@ World::World(robot::RobotDescription robot, SceneDescription scene, WorldOptions
     : robot_(std::move(robot)),
       scene_(std::move(scene)),
       options_(std::move(options)),
-      noise_rng_(options_.seed * 6364136223846793005ull + 1442695040888963407ull) {
+      noise_rng_(options_.seed * 6364136223846793005ull + 1442695040888963407ull),
+      reading_rng_(options_.seed ^ 0x5EAD1165ull) {
   options_.Validate();
   robot_.Validate();
   // Camera slots: the global camera, then every mounted camera.
@@ -194,17 +198,20 @@ World::World(robot::RobotDescription robot, SceneDescription scene, WorldOptions
     mjcf.cameras.push_back({s.name, s.model.width, s.model.height, s.model.fovy_deg});
   }
   mjcf.offscreen_samples = options_.render.msaa_samples;
+  mjcf.arm_collisions = options_.reality.hands.arm_collisions;
   const GeneratedModel generated = GenerateWorldMjcf(robot_, scene_, mjcf);
   model_ = LoadFromMemory(generated);
   data_ = mj_makeData(model_);
+  scratch_ = mj_makeData(model_);
 
   // Calibration errors: one fixed perturbation per camera, from a stream of its own.
   std::mt19937_64 calibration_rng(options_.seed ^ 0xC0FFEEull);
   for (CameraSlot& s : slots) {
     s.mj_camera_id = mj_name2id(model_, mjOBJ_CAMERA, s.name.c_str());
     if (s.mj_camera_id < 0) throw std::runtime_error("camera '" + s.name + "' not in the model");
-    s.intrinsics = camera::Intrinsics::FromFovY(s.model.width, s.model.height,
-                                                s.model.fovy_deg * M_PI / 180.0);
+    s.true_intrinsics = camera::Intrinsics::FromFovY(s.model.width, s.model.height,
+                                                     s.model.fovy_deg * M_PI / 180.0);
+    s.intrinsics = s.true_intrinsics;
     s.X_calibrated = Perturb(s.X_true, s.mount == robot::CameraMount::kEyeToHand
                                            ? options_.global_calibration_error
                                            : options_.wrist_calibration_error,
@@ -233,6 +240,16 @@ World::World(robot::RobotDescription robot, SceneDescription scene, WorldOptions
     s.max_velocity = robot_.max_velocity(arm.arm);
     s.tcp_site = mj_name2id(model_, mjOBJ_SITE, (prefix + "/tcp").c_str());
   }
+  DrawLabErrors();
+  // Geom -> arm (by name: "left/...", "right/..."), for contacts between the arms.
+  geom_arm_.assign(model_->ngeom, -1);
+  for (int g = 0; g < model_->ngeom; ++g) {
+    const char* name = mj_id2name(model_, mjOBJ_GEOM, g);
+    if (name == nullptr) continue;
+    const std::string n = name;
+    if (n.rfind("left/", 0) == 0) geom_arm_[g] = robot::Index(Arm::kLeft);
+    if (n.rfind("right/", 0) == 0) geom_arm_[g] = robot::Index(Arm::kRight);
+  }
   // Geom -> scene object (through the geom's root body).
   geom_to_object_.assign(model_->ngeom, -1);
   for (int g = 0; g < model_->ngeom; ++g) {
@@ -249,8 +266,77 @@ World::World(robot::RobotDescription robot, SceneDescription scene, WorldOptions
   renderer_ = std::make_unique<Renderer>(model_, options_.render);
 }
 
+void World::DrawLabErrors() {
+  const RealityOptions& reality = options_.reality;
+  // Three streams of the lab's seed, so that switching one effect off leaves the others' draws
+  // (and the same robot_seed means the same robot and cameras in the demo and every trial).
+  std::mt19937_64 robot_rng(reality.robot_seed * 0x9E3779B97F4A7C15ull + 0x0B0Full);
+  std::mt19937_64 camera_rng(reality.robot_seed * 0x9E3779B97F4A7C15ull + 0xCA3Eull);
+  std::mt19937_64 session_rng(options_.seed * 0x9E3779B97F4A7C15ull + 0xE4905ull);
+  std::normal_distribution<double> unit(0.0, 1.0);
+  std::uniform_real_distribution<double> symmetric(-1.0, 1.0);
+  const RobotRealism& r = reality.robot;
+  for (const robot::ArmDescription& arm : robot_.arms) {
+    ArmServo& s = servos_[robot::Index(arm.arm)];
+    for (int i = 0; i < kArmDof; ++i) {
+      const double offset = r.joint_offset_sigma_rad * unit(robot_rng);
+      Eigen::Vector3d link_error;
+      for (int k = 0; k < 3; ++k) link_error[k] = r.link_offset_sigma_m * unit(robot_rng);
+      if (!r.kinematic_errors) continue;
+      s.offset[i] = offset;
+      // The joint's body origin in its parent: the link before it is this much longer/bent.
+      const int body = model_->jnt_bodyid[mj_name2id(
+          model_, mjOBJ_JOINT,
+          (std::string(robot::ToString(arm.arm)) + "/" + arm.joints[i].name).c_str())];
+      for (int k = 0; k < 3; ++k) model_->body_pos[3 * body + k] += link_error[k];
+    }
+  }
+  const CameraRealism& c = reality.cameras;
+  for (CameraSlot& slot : cameras_) {
+    const double focal = 1.0 + c.focal_error_sigma * unit(camera_rng);
+    const double dcx = c.principal_point_sigma_px * unit(camera_rng);
+    const double dcy = c.principal_point_sigma_px * unit(camera_rng);
+    if (c.intrinsics_error) {
+      slot.intrinsics.fx *= focal;
+      slot.intrinsics.fy *= focal;
+      slot.intrinsics.cx += dcx;
+      slot.intrinsics.cy += dcy;
+    }
+    const double gain = 1.0 + c.exposure_gain_range * symmetric(session_rng);
+    const double red = 1.0 + c.white_balance_range * symmetric(session_rng);
+    const double blue = 1.0 + c.white_balance_range * symmetric(session_rng);
+    if (c.exposure_variation) slot.channel_gain = gain * Eigen::Vector3d(red, 1.0, blue);
+    const TimingRealism& t = reality.timing;
+    if (t.frame_age) {
+      slot.age_s =
+          slot.mount == robot::CameraMount::kEyeToHand ? t.global_frame_age_s : t.wrist_frame_age_s;
+    }
+    history_span_s_ = std::max(history_span_s_, slot.age_s + (t.motion_blur ? t.exposure_s : 0.0));
+  }
+}
+
+std::string World::LabDescription() const {
+  const RealityOptions& r = options_.reality;
+  char text[256];
+  std::snprintf(text, sizeof(text), "robot_seed %llu",
+                static_cast<unsigned long long>(r.robot_seed));
+  std::string out = text;
+  if (r.robot.kinematic_errors) {
+    std::snprintf(text, sizeof(text), "; kinematic errors %.9g rad, %.9g m",
+                  r.robot.joint_offset_sigma_rad, r.robot.link_offset_sigma_m);
+    out += text;
+  }
+  if (r.cameras.intrinsics_error) {
+    std::snprintf(text, sizeof(text), "; intrinsics error %.9g, %.9g px",
+                  r.cameras.focal_error_sigma, r.cameras.principal_point_sigma_px);
+    out += text;
+  }
+  return out;
+}
+
 World::~World() {
   renderer_.reset();
+  if (scratch_ != nullptr) mj_deleteData(scratch_);
   if (data_ != nullptr) mj_deleteData(data_);
   if (model_ != nullptr) mj_deleteModel(model_);
 }
@@ -258,14 +344,44 @@ World::~World() {
 double World::time_s() const { return data_->time; }
 
 void World::ComputeControls() {
+  ApplyDueCommands();
+  const RobotRealism& r = options_.reality.robot;
+  const double dt_s = model_->opt.timestep;
   for (ArmServo& s : servos_) {
     const double alpha =
         std::clamp((data_->time - s.segment_start_s) / options_.control_period_s, 0.0, 1.0);
     const ArmJoints q = s.start + alpha * (s.goal - s.start);
-    s.reference_velocity =
-        alpha < 1.0 ? ArmJoints((s.goal - s.start) / options_.control_period_s) : ArmJoints::Zero();
-    for (int i = 0; i < kArmDof; ++i) data_->ctrl[s.actuator[i]] = q[i];
+    if (r.controller_dynamics && r.lag_time_constant_s > 0.0) {
+      // First-order low-pass of the interpolated reference, discretised exactly per step.
+      const double keep = std::exp(-dt_s / r.lag_time_constant_s);
+      const ArmJoints next = keep * s.filtered + (1.0 - keep) * q;
+      s.reference_velocity = (next - s.filtered) / dt_s;
+      s.filtered = next;
+    } else {
+      s.reference_velocity = alpha < 1.0 ? ArmJoints((s.goal - s.start) / options_.control_period_s)
+                                         : ArmJoints::Zero();
+      s.filtered = q;
+    }
+    for (int i = 0; i < kArmDof; ++i) data_->ctrl[s.actuator[i]] = s.filtered[i];
   }
+}
+
+void World::ApplyDueCommands() {
+  for (ArmServo& s : servos_) {
+    while (!s.pending.empty() && s.pending.front().first <= data_->time + 1e-9) {
+      StartSegment(s, s.pending.front().second, s.pending.front().first);
+      s.pending.pop_front();
+    }
+  }
+}
+
+void World::StartSegment(ArmServo& s, const ArmJoints& goal_true_rad, double t_s) {
+  // Start from where the reference is now (the interpolated command), not from the measurement.
+  const double alpha = std::clamp((t_s - s.segment_start_s) / options_.control_period_s, 0.0, 1.0);
+  s.start = s.start + alpha * (s.goal - s.start);
+  const ArmJoints max_step = s.max_velocity * options_.control_period_s;
+  s.goal = s.start + (goal_true_rad - s.start).cwiseMax(-max_step).cwiseMin(max_step);
+  s.segment_start_s = t_s;
 }
 
 void World::Step() {
@@ -281,6 +397,41 @@ void World::Step() {
     }
   }
   mj_step2(model_, data_);
+  if (options_.reality.hands.arm_collisions) NoteArmCollision();
+  RememberState();
+}
+
+void World::RememberState() {
+  if (history_span_s_ <= 0.0) return;
+  Snapshot snapshot;
+  if (history_.size() > 1 && history_[1].t_s < data_->time - history_span_s_ - 1e-9) {
+    snapshot = std::move(history_.front());  // Reuse the oldest entry's storage.
+    history_.pop_front();
+  }
+  snapshot.t_s = data_->time;
+  snapshot.qpos.assign(data_->qpos, data_->qpos + model_->nq);
+  history_.push_back(std::move(snapshot));
+}
+
+void World::PoseScratchAt(double t_s) const {
+  const double* qpos = data_->qpos;
+  double time_s = data_->time;
+  // The latest remembered state not after t_s; the oldest if the history does not reach back
+  // that far (just after set-up, whose teleports clear it).
+  for (auto it = history_.rbegin(); it != history_.rend(); ++it) {
+    qpos = it->qpos.data();
+    time_s = it->t_s;
+    if (it->t_s <= t_s + 1e-9) break;
+  }
+  if (t_s >= data_->time) {
+    qpos = data_->qpos;
+    time_s = data_->time;
+  }
+  mju_copy(scratch_->qpos, qpos, model_->nq);
+  scratch_->time = time_s;
+  mj_kinematics(model_, scratch_);
+  mj_comPos(model_, scratch_);
+  mj_camlight(model_, scratch_);
 }
 
 void World::Advance(double duration_s) {
@@ -288,6 +439,21 @@ void World::Advance(double duration_s) {
   for (int i = 0; i < steps; ++i) Step();
   mj_forward(model_, data_);  // Positions, cameras and contacts consistent with qpos.
   NotePhysicsWarnings();
+}
+
+void World::NoteArmCollision() {
+  if (!arm_collision_.empty()) return;  // The first one is the cause.
+  for (int c = 0; c < data_->ncon; ++c) {
+    const mjContact& contact = data_->contact[c];
+    const int a = geom_arm_[contact.geom1], b = geom_arm_[contact.geom2];
+    if (a < 0 || b < 0 || a == b) continue;
+    char text[256];
+    std::snprintf(text, sizeof(text), "the arms collided at t = %.3f s: %s and %s", data_->time,
+                  mj_id2name(model_, mjOBJ_GEOM, contact.geom1),
+                  mj_id2name(model_, mjOBJ_GEOM, contact.geom2));
+    arm_collision_ = text;
+    return;
+  }
 }
 
 void World::NotePhysicsWarnings() {
@@ -314,14 +480,15 @@ void World::SetArmTarget(Arm arm, const ArmJoints& q_target_rad) {
     throw std::invalid_argument(std::string("joint target of the ") + robot::ToString(arm) +
                                 " arm has a non-finite entry");
   }
-  // Start from where the servo is now (the interpolated command), not from the measurement.
-  const double alpha =
-      std::clamp((data_->time - s.segment_start_s) / options_.control_period_s, 0.0, 1.0);
-  s.start = s.start + alpha * (s.goal - s.start);
-  const ArmJoints max_step = s.max_velocity * options_.control_period_s;
-  s.goal = q_target_rad.cwiseMax(s.lower).cwiseMin(s.upper);
-  s.goal = s.start + (s.goal - s.start).cwiseMax(-max_step).cwiseMin(max_step);
-  s.segment_start_s = data_->time;
+  // Limits hold for the readings (the controller's joint space); the servo runs on true angles.
+  const ArmJoints goal_true =
+      ArmJoints(q_target_rad.cwiseMax(s.lower).cwiseMin(s.upper)) - s.offset;
+  const RobotRealism& r = options_.reality.robot;
+  if (r.controller_dynamics && r.command_dead_time_s > 0.0) {
+    s.pending.emplace_back(data_->time + r.command_dead_time_s, goal_true);
+  } else {
+    StartSegment(s, goal_true, data_->time);
+  }
 }
 
 void World::SetGripperTarget(Arm arm, double opening_m, double max_force_n) {
@@ -338,32 +505,47 @@ void World::SetGripperTarget(Arm arm, double opening_m, double max_force_n) {
   }
 }
 
-robot::JointState World::joint_state() const {
+robot::JointState World::joint_state() {
+  // One sample per instant: the encoders are read at a rate, and two reads at the same time
+  // get the same sample (so a recording's one state per period is what the controller saw).
+  if (last_reading_ && last_reading_->stamp_s == data_->time) return *last_reading_;
+  const RobotRealism& r = options_.reality.robot;
+  std::normal_distribution<double> read_noise(0.0, r.reading_noise_sigma_rad);
   robot::JointState js;
   for (int a = 0; a < robot::kNumArms; ++a) {
     const ArmServo& s = servos_[a];
     for (int i = 0; i < kArmDof; ++i) {
-      js.position_rad[a][i] = data_->qpos[s.qpos_adr[i]];
+      double q = data_->qpos[s.qpos_adr[i]] + s.offset[i];
+      if (r.reading_errors) {
+        if (r.reading_noise_sigma_rad > 0.0) q += read_noise(reading_rng_);
+        if (r.encoder_resolution_rad > 0.0) {
+          q = r.encoder_resolution_rad * std::round(q / r.encoder_resolution_rad);
+        }
+      }
+      js.position_rad[a][i] = q;
       js.velocity_rad_s[a][i] = data_->qvel[s.dof_adr[i]];
     }
     js.gripper_opening_m[a] = data_->qpos[s.finger_qpos_adr[0]] + data_->qpos[s.finger_qpos_adr[1]];
   }
   js.stamp_s = data_->time;
+  last_reading_ = js;
   return js;
 }
 
 void World::ResetArm(Arm arm, const ArmJoints& q_rad) {
   ArmServo& s = servos_[robot::Index(arm)];
-  const ArmJoints q = q_rad.cwiseMax(s.lower).cwiseMin(s.upper);
+  const ArmJoints q = ArmJoints(q_rad.cwiseMax(s.lower).cwiseMin(s.upper)) - s.offset;
   for (int i = 0; i < kArmDof; ++i) {
     data_->qpos[s.qpos_adr[i]] = q[i];
     data_->qvel[s.dof_adr[i]] = 0.0;
     data_->ctrl[s.actuator[i]] = q[i];
   }
-  s.start = s.goal = q;
+  s.start = s.goal = s.filtered = q;
   s.reference_velocity.setZero();
+  s.pending.clear();
   s.segment_start_s = data_->time;
   ForgetSolverWarmstart();
+  ForgetHistory();
   mj_forward(model_, data_);
 }
 
@@ -374,6 +556,7 @@ void World::ResetGripper(Arm arm, double opening_m) {
     data_->qpos[s.finger_qpos_adr[f]] = per_finger;
     data_->ctrl[s.finger_actuator[f]] = per_finger;
   }
+  ForgetHistory();
   mj_forward(model_, data_);
 }
 
@@ -390,18 +573,73 @@ Arm World::camera_arm(int index) const { return cameras_.at(index).arm; }
 camera::Intrinsics World::camera_intrinsics(int index) const {
   return cameras_.at(index).intrinsics;
 }
+camera::Intrinsics World::true_camera_intrinsics(int index) const {
+  return cameras_.at(index).true_intrinsics;
+}
 const CameraModel& World::camera_model(int index) const { return cameras_.at(index).model; }
 Pose World::calibrated_extrinsics(int index) const { return cameras_.at(index).X_calibrated; }
 Pose World::TrueCameraExtrinsics(int index) const { return cameras_.at(index).X_true; }
 
-Pose World::TrueCameraPoseInRobot(int index) const {
-  const CameraSlot& c = cameras_.at(index);
-  const int id = c.mj_camera_id;
-  const Pose X_WCmj = PoseFromMujoco(data_->cam_xpos + 3 * id, data_->cam_xmat + 9 * id);
+namespace {
+// The optical frame (OpenCV convention) of MuJoCo camera `id` in W, as `data` has it.
+Pose OpticalPoseInWorld(const mjData* data, int id) {
+  const Pose X_WCmj = PoseFromMujoco(data->cam_xpos + 3 * id, data->cam_xmat + 9 * id);
   // MuJoCo's camera frame looks along -z with y up; the optical frame flips y and z.
-  const Pose X_WC(X_WCmj.rotation_matrix() * Eigen::Vector3d(1, -1, -1).asDiagonal(),
-                  X_WCmj.translation());
-  return robot_.X_WR.inverse() * X_WC;
+  return Pose(X_WCmj.rotation_matrix() * Eigen::Vector3d(1, -1, -1).asDiagonal(),
+              X_WCmj.translation());
+}
+
+// Linear motion blur of `rgb` along `shift_px` (the image motion during the exposure, assumed
+// uniform over the image: the motion at the principal point). Below half a pixel: unchanged.
+void ApplyMotionBlur(cv::Mat& rgb, const Eigen::Vector2d& shift_px) {
+  const double length = shift_px.norm();
+  if (!(length >= 0.5)) return;
+  const int size = 2 * static_cast<int>(std::ceil(0.5 * length)) + 1;
+  cv::Mat kernel = cv::Mat::zeros(size, size, CV_32FC1);
+  const int samples = 4 * size;
+  const double c = 0.5 * (size - 1);
+  for (int k = 0; k < samples; ++k) {  // The segment, sampled and splatted bilinearly.
+    const double s = static_cast<double>(k) / (samples - 1) - 0.5;
+    const double x = c + s * shift_px.x(), y = c + s * shift_px.y();
+    const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
+    const double fx = x - x0, fy = y - y0;
+    for (int dy = 0; dy <= 1; ++dy) {
+      for (int dx = 0; dx <= 1; ++dx) {
+        const int xi = std::clamp(x0 + dx, 0, size - 1), yi = std::clamp(y0 + dy, 0, size - 1);
+        kernel.at<float>(yi, xi) += static_cast<float>((dx ? fx : 1 - fx) * (dy ? fy : 1 - fy));
+      }
+    }
+  }
+  kernel /= cv::sum(kernel)[0];
+  cv::filter2D(rgb, rgb, -1, kernel, cv::Point(-1, -1), 0.0, cv::BORDER_REPLICATE);
+}
+
+// Median of the valid (> 0) depths (m), sampled on a coarse grid; 0.5 m if there is none.
+double TypicalDepth(const cv::Mat& depth_m) {
+  std::vector<float> values;
+  for (int v = 0; v < depth_m.rows; v += 8) {
+    for (int u = 0; u < depth_m.cols; u += 8) {
+      const float z = depth_m.at<float>(v, u);
+      if (z > 0.0f) values.push_back(z);
+    }
+  }
+  if (values.empty()) return 0.5;
+  std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
+  return values[values.size() / 2];
+}
+}  // namespace
+
+Pose World::TrueCameraPoseInRobot(int index) const {
+  return robot_.X_WR.inverse() * OpticalPoseInWorld(data_, cameras_.at(index).mj_camera_id);
+}
+
+Pose World::TrueTcpPoseAtReading(Arm arm, const ArmJoints& q_reading_rad) const {
+  const ArmServo& s = servos_[robot::Index(arm)];
+  mju_copy(scratch_->qpos, data_->qpos, model_->nq);
+  for (int i = 0; i < kArmDof; ++i) scratch_->qpos[s.qpos_adr[i]] = q_reading_rad[i] - s.offset[i];
+  mj_kinematics(model_, scratch_);
+  return robot_.X_WR.inverse() *
+         PoseFromMujoco(scratch_->site_xpos + 3 * s.tcp_site, scratch_->site_xmat + 9 * s.tcp_site);
 }
 
 Pose World::TcpPoseInRobot(Arm arm) const {
@@ -441,6 +679,7 @@ void World::SetObjectPose(const std::string& object_name, const Pose& X_RO) {
   QuatToMujoco(X_WO.rotation(), data_->qpos + qadr + 3);
   for (int i = 0; i < 6; ++i) data_->qvel[vadr + i] = 0.0;
   ForgetSolverWarmstart();
+  ForgetHistory();
   mj_forward(model_, data_);
 }
 
@@ -469,14 +708,44 @@ Capture World::CaptureCamera(int index, bool with_labels) {
   request.width = c.model.width;
   request.height = c.model.height;
   request.segmentation = with_labels;
-  RenderedImages images = renderer_->Render(data_, request);
+  // The frame shows the world as it was `age` ago (reality.timing), exposed over the
+  // exposure_s before that.
+  const TimingRealism& timing = options_.reality.timing;
+  const double shown_s = data_->time - c.age_s;
+  const bool past = history_span_s_ > 0.0;
+  Pose X_WC_exposure_start;
+  if (past && timing.motion_blur) {
+    PoseScratchAt(shown_s - timing.exposure_s);
+    X_WC_exposure_start = OpticalPoseInWorld(scratch_, c.mj_camera_id);
+  }
+  if (past) PoseScratchAt(shown_s);
+  const mjData* shown = past ? scratch_ : data_;
+  RenderedImages images = renderer_->Render(shown, request);
   Capture out;
   out.frame.rgb = images.rgb;
   out.frame.depth_m = images.depth_m;
   out.frame.intrinsics = c.intrinsics;
-  out.frame.stamp_s = data_->time;
+  out.frame.stamp_s = shown->time;
+  if (past && timing.motion_blur) {
+    // Image motion of the scene point on the optical axis at the typical depth.
+    const Pose X_C1_C0 =
+        OpticalPoseInWorld(scratch_, c.mj_camera_id).inverse() * X_WC_exposure_start;
+    const Eigen::Vector3d p1(0.0, 0.0, TypicalDepth(images.depth_m));
+    const Eigen::Vector3d p0 = X_C1_C0.inverse() * p1;
+    if (p0.z() > 1e-3) {
+      const camera::Intrinsics& K = c.true_intrinsics;
+      const Eigen::Vector2d shift(-K.fx * p0.x() / p0.z(), -K.fy * p0.y() / p0.z());
+      ApplyMotionBlur(out.frame.rgb, shift);
+    }
+  }
+  if (c.channel_gain != Eigen::Vector3d::Ones()) {
+    // Auto-exposure and white balance (reality.cameras): RGB order.
+    cv::multiply(out.frame.rgb,
+                 cv::Scalar(c.channel_gain.x(), c.channel_gain.y(), c.channel_gain.z()),
+                 out.frame.rgb);
+  }
   if (options_.sensor_noise) {
-    camera::ApplyDepthNoise(out.frame.depth_m, c.intrinsics, c.model.depth_noise, noise_rng_);
+    camera::ApplyDepthNoise(out.frame.depth_m, c.true_intrinsics, c.model.depth_noise, noise_rng_);
     camera::ApplyRgbNoise(out.frame.rgb, c.model.rgb_noise, noise_rng_);
   }
   if (with_labels) {

@@ -94,10 +94,13 @@ class Runner {
     world_.SetGripperTarget(arm, g.opening_m, g.force_n);
   }
 
-  void StartRecording(coordination::JointTrajectory* trajectory) {
+  /// The first sample is `at_start`, the reading the bottleneck was recorded with (each read
+  /// carries new encoder noise, reality.robot; the trajectory starts exactly at the bottleneck).
+  void StartRecording(coordination::JointTrajectory* trajectory,
+                      const robot::JointState& at_start) {
     trajectory_ = trajectory;
     t0_s_ = world_.time_s();
-    Record();
+    Record(&at_start);
   }
   double now_s() const { return world_.time_s() - t0_s_; }
 
@@ -228,8 +231,8 @@ class Runner {
   static constexpr double kPosturePullPerPeriod = 0.05;
   static constexpr double kMaxPostureStepRad = 0.02;
 
-  void Record() {
-    const robot::JointState js = world_.joint_state();
+  void Record(const robot::JointState* reading = nullptr) {
+    const robot::JointState js = reading != nullptr ? *reading : world_.joint_state();
     trajectory_->t_s.push_back(trajectory_->t_s.empty() ? 0.0 : now_s());
     for (int a = 0; a < robot::kNumArms; ++a) {
       trajectory_->q_rad[a].push_back(js.position_rad[a]);
@@ -312,6 +315,7 @@ DemonstratorResult RecordDemonstrationUntilStopped(sim::World& world, const Task
   d.task = task.name;
   d.created_by =
       "odil sim demonstrator, task " + task.name + ", seed " + std::to_string(options.seed);
+  d.sim_lab = world.LabDescription();
   d.servo_arm = task.servo_arm;
   d.plan.paradigm = task.paradigm;
   d.plan.servo_arm = task.servo_arm;
@@ -324,6 +328,14 @@ DemonstratorResult RecordDemonstrationUntilStopped(sim::World& world, const Task
 
   Runner runner(world, options);
   for (const InitialGrasp& g : task.initial_grasps) runner.gripper(g.arm) = {0.0, g.force_n};
+  // A teacher sees where the handed object sits in the hand (reality.hands.grasp_play) and aims
+  // the object, not the hand: object-relative targets of an arm holding one from the start are
+  // moved by the grasp's deviation from the task's X_EO, X_RE' = X_RE X_EO X_EO_actual⁻¹.
+  std::array<Pose, robot::kNumArms> X_E_correction{Pose::Identity(), Pose::Identity()};
+  for (const InitialGrasp& g : task.initial_grasps) {
+    const Pose X_EO_actual = world.TcpPoseInRobot(g.arm).inverse() * world.ObjectPose(g.object);
+    X_E_correction[robot::Index(g.arm)] = g.X_EO * X_EO_actual.inverse();
+  }
 
   // 1. The human moves the servo arm to the bottleneck (not recorded) and lets it settle.
   const Pose X_RB_target = world.ObjectPose(task.task_object) * task.X_OB;
@@ -346,7 +358,7 @@ DemonstratorResult RecordDemonstrationUntilStopped(sim::World& world, const Task
   d.wrist = Capture(world, wrist);
 
   // 3. The demonstration proper, recorded from the bottleneck on (t = 0).
-  runner.StartRecording(&d.trajectory);
+  runner.StartRecording(&d.trajectory, d.bottleneck_state);
   std::map<std::string, Pose> X_RO_start;  // Object poses when the demonstration began.
   for (const sim::ObjectInstance& o : world.scene().objects) {
     X_RO_start[o.name] = world.ObjectPose(o.name);
@@ -403,7 +415,7 @@ DemonstratorResult RecordDemonstrationUntilStopped(sim::World& world, const Task
         case TargetFrame::kObjectNow:
           X_RE = (m.frame == TargetFrame::kObject ? X_RO_start.at(m.object)
                                                   : world.ObjectPose(m.object)) *
-                 m.X_FE;
+                 m.X_FE * X_E_correction[a];
           if (options.offset_arm == arm) {
             X_RE = Pose::FromTranslation(options.target_offset_m) * X_RE;
           }

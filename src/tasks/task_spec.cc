@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <random>
 #include <set>
 #include <sstream>
 
@@ -476,9 +477,26 @@ void PrepareWorld(sim::World& world, const TaskSpec& task) {
   constexpr double kGraspSettleS = 0.5;
   world.Advance(kObjectSettleS);
   if (task.initial_grasps.empty()) return;
+  // A person hands the object to the robot: it sits within the pads' play, anew in each
+  // session (reality.hands, docs/reality-gap.md), drawn from the world's seed.
+  const sim::HandRealism& hands = world.options().reality.hands;
+  std::mt19937_64 play_rng(world.options().seed * 0x9E3779B97F4A7C15ull + 0x6A5Bull);
+  std::uniform_real_distribution<double> symmetric(-1.0, 1.0);
   for (const InitialGrasp& g : task.initial_grasps) {
     world.ResetGripper(g.arm, g.opening_m);
-    world.SetObjectPose(g.object, world.TcpPoseInRobot(g.arm) * g.X_EO);
+    // The closing axis is the gripper's x (the fingers slide along it), in the TCP frame.
+    const Eigen::Vector3d x_E =
+        world.robot_description().arm(g.arm).gripper.X_gripper_tcp.rotation().inverse() *
+        Eigen::Vector3d::UnitX();
+    const Eigen::Vector3d along = x_E.unitOrthogonal(), across = x_E.cross(along);
+    const double du = hands.grasp_play_m * symmetric(play_rng);
+    const double dv = hands.grasp_play_m * symmetric(play_rng);
+    const double turn = hands.grasp_play_rad * symmetric(play_rng);
+    Pose X_E_play = Pose::Identity();
+    if (hands.grasp_play) {
+      X_E_play = Pose(Eigen::Quaterniond(Eigen::AngleAxisd(turn, x_E)), du * along + dv * across);
+    }
+    world.SetObjectPose(g.object, world.TcpPoseInRobot(g.arm) * X_E_play * g.X_EO);
     world.SetGripperTarget(g.arm, 0.0, g.force_n);
   }
   world.Advance(kGraspSettleS);

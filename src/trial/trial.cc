@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <random>
 #include <stdexcept>
 
 #include "odil/config/yaml_node.h"
@@ -191,6 +192,26 @@ servo::BottleneckViews ViewsFromDemo(const demo::Demonstration& demo) {
   return views;
 }
 
+Pose BaselineStartPose(const Pose& X_RBt_true, const TrialOptions& options, std::uint64_t seed) {
+  std::mt19937_64 rng(seed * 0x9E3779B97F4A7C15ull + 0xBA5E11ull);
+  std::uniform_real_distribution<double> symmetric(-1.0, 1.0), unit(0.0, 1.0);
+  const Eigen::Vector3d offset(options.baseline_start_xy_m * symmetric(rng),
+                               options.baseline_start_xy_m * symmetric(rng),
+                               options.baseline_start_height_m);
+  const double tilt_axis_rad = M_PI * symmetric(rng);
+  const double tilt_rad = options.baseline_start_tilt_rad * unit(rng);
+  const double yaw_rad = options.baseline_start_yaw_rad * symmetric(rng);
+  const Eigen::Matrix3d R_tilt =
+      Eigen::AngleAxisd(tilt_rad,
+                        Eigen::Vector3d(std::cos(tilt_axis_rad), std::sin(tilt_axis_rad), 0.0))
+          .toRotationMatrix();
+  const Eigen::Matrix3d R_yaw =
+      Eigen::AngleAxisd(yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  // Turned about the TCP's own position: a person tilts and turns the hand where it is.
+  return Pose(Eigen::Quaterniond(R_yaw * R_tilt * X_RBt_true.rotation_matrix()),
+              X_RBt_true.translation() + offset);
+}
+
 double ServoTimeout(const TrialOptions& options) {
   switch (options.method) {
     case Method::kOdil:
@@ -296,17 +317,27 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
   Pose X_RO_demo;  // The task object as the demo's world had it.
   std::unique_ptr<sim::World> world =
       tasks::MakeTestWorld(task, &result.placement, world_options, &X_RO_demo);
-  // Before anything moves: a camera that does not take the demo's images is a bad input.
+  // Before anything moves: another robot or camera than the demo's is a bad input.
+  if (!demo.sim_lab.empty() && demo.sim_lab != world->LabDescription()) {
+    throw config::ConfigError(
+        "the demonstration was recorded on another simulated robot and cameras (demo.yaml "
+        "sim_lab: " +
+        demo.sim_lab + ") than this trial's world (" + world->LabDescription() +
+        "); set world.reality.robot_seed and the kinematic and intrinsics error settings to "
+        "the demo's (its config.yaml), or record a new demo");
+  }
   CheckCamerasMatchDemo(demo, *world);
   const Pose X_RO_test = world->ObjectPose(task.task_object);
   // Where the objects lay before the trial (conditions with `relative_to: start`).
   const tasks::StartPoses start_poses = tasks::RecordStartPoses(*world, task.success);
-  const Pose X_RBt_true = tasks::TrueTestBottleneck(X_RO_demo, X_RO_test, demo.X_RB);
   const robot::Arm arm = task.servo_arm;
+  // Where the TCP truly was at the demo's bottleneck: demo.X_RB is the controller's forward
+  // kinematics of the readings, which the robot's kinematic errors (reality.robot) put off by
+  // about a millimetre; the same robot (robot_seed) places the TCP here.
+  const Pose X_RB_true = world->TrueTcpPoseAtReading(arm, demo.bottleneck_state.q(arm));
+  const Pose X_RBt_true = tasks::TrueTestBottleneck(X_RO_demo, X_RO_test, X_RB_true);
   if (options.method == Method::kDinoBot || options.method == Method::kRoboTap) {
-    const Pose X_RE_start(X_RBt_true.rotation(),
-                          X_RBt_true.translation() +
-                              Eigen::Vector3d(0.0, 0.0, options.baseline_start_height_m));
+    const Pose X_RE_start = BaselineStartPose(X_RBt_true, options, options.seed);
     std::string why;
     if (!tasks::MoveTcpLinear(*world, arm, X_RE_start, 0.1, 0.5, &why)) {
       result.failure_stage = "setup";
@@ -388,11 +419,18 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
   // A broken simulation is not a result of the method (issue 20: every MuJoCo warning fails
   // the trial with cause physics, never as a servo or task failure). Checked after the servo
   // and after the replay.
+  // The arms touching each other is a failure of its own (issue 20), not a task failure.
   auto physics_failed = [&] {
-    if (world->physics_problem().empty()) return false;
-    result.failure_stage = "physics";
-    result.failure_reason = world->physics_problem();
-    say("physics failed: " + result.failure_reason);
+    if (!world->physics_problem().empty()) {
+      result.failure_stage = "physics";
+      result.failure_reason = world->physics_problem();
+    } else if (!world->arm_collision().empty()) {
+      result.failure_stage = "collision";
+      result.failure_reason = world->arm_collision();
+    } else {
+      return false;
+    }
+    say(result.failure_stage + " failed: " + result.failure_reason);
     result.wall_s = SecondsSince(wall_start);
     return true;
   };

@@ -392,9 +392,53 @@ void Visit(Fields& f, sim::CameraModel& o) {
       "rgb_noise", [&] { Visit(f, o.rgb_noise); }, [&] { o.rgb_noise.Validate(); });
 }
 
+// The effects of real hardware (docs/reality-gap.md gives each value's source).
+void Visit(Fields& f, sim::RealityOptions& o) {
+  f.Seed("robot_seed", o.robot_seed);
+  f.Section("robot", [&] {
+    sim::RobotRealism& r = o.robot;
+    f.Flag("kinematic_errors", r.kinematic_errors);
+    f.Number("joint_offset_sigma_rad", r.joint_offset_sigma_rad, Closed(0.0, 0.02), "rad");
+    f.Number("link_offset_sigma_m", r.link_offset_sigma_m, Closed(0.0, 0.01), "m");
+    f.Flag("reading_errors", r.reading_errors);
+    f.Number("encoder_resolution_rad", r.encoder_resolution_rad, Closed(0.0, 0.01),
+             "rad, 0 = exact");
+    f.Number("reading_noise_sigma_rad", r.reading_noise_sigma_rad, Closed(0.0, 0.01), "rad");
+    f.Flag("controller_dynamics", r.controller_dynamics);
+    f.Number("command_dead_time_s", r.command_dead_time_s, Closed(0.0, 1.0), "s");
+    f.Number("lag_time_constant_s", r.lag_time_constant_s, Closed(0.0, 1.0), "s");
+  });
+  f.Section("timing", [&] {
+    sim::TimingRealism& t = o.timing;
+    f.Flag("frame_age", t.frame_age);
+    f.Number("global_frame_age_s", t.global_frame_age_s, Closed(0.0, 1.0), "s");
+    f.Number("wrist_frame_age_s", t.wrist_frame_age_s, Closed(0.0, 1.0), "s");
+    f.Flag("motion_blur", t.motion_blur);
+    f.Number("exposure_s", t.exposure_s, Closed(0.0, 0.1), "s");
+  });
+  f.Section("cameras", [&] {
+    sim::CameraRealism& c = o.cameras;
+    f.Flag("intrinsics_error", c.intrinsics_error);
+    f.Number("focal_error_sigma", c.focal_error_sigma, Closed(0.0, 0.2), "relative");
+    f.Number("principal_point_sigma_px", c.principal_point_sigma_px, Closed(0.0, 100.0), "px");
+    f.Flag("exposure_variation", c.exposure_variation);
+    f.Number("exposure_gain_range", c.exposure_gain_range, Closed(0.0, 0.9), "relative");
+    f.Number("white_balance_range", c.white_balance_range, Closed(0.0, 0.9), "relative");
+  });
+  f.Section("hands", [&] {
+    sim::HandRealism& h = o.hands;
+    f.Flag("grasp_play", h.grasp_play);
+    f.Number("grasp_play_m", h.grasp_play_m, Closed(0.0, 0.01), "m, ± uniform");
+    f.Number("grasp_play_rad", h.grasp_play_rad, Closed(0.0, 0.5), "rad, ± uniform");
+    f.Flag("arm_collisions", h.arm_collisions);
+  });
+}
+
 void Visit(Fields& f, sim::WorldOptions& o) {
   f.Number("control_period_s", o.control_period_s, Closed(0.005, 1.0), "s");
   f.Flag("sensor_noise", o.sensor_noise);
+  f.Section(
+      "reality", [&] { Visit(f, o.reality); }, [&] { o.reality.Validate(); });
   f.Section("wrist_calibration_error", [&] { Visit(f, o.wrist_calibration_error); });
   f.Section("global_calibration_error", [&] { Visit(f, o.global_calibration_error); });
   f.Section(
@@ -871,6 +915,10 @@ void Visit(Fields& f, TrialOptions& o) {
                               {"6dof+", tasks::Condition::k6DofPlus}});
     f.Seed("seed", o.seed);
     f.Number("baseline_start_height_m", o.baseline_start_height_m, Ge(0.0), "m");
+    f.Number("baseline_start_xy_m", o.baseline_start_xy_m, Closed(0.0, 0.2), "m, ± uniform");
+    f.Number("baseline_start_tilt_rad", o.baseline_start_tilt_rad, Closed(0.0, M_PI / 4), "rad");
+    f.Number("baseline_start_yaw_rad", o.baseline_start_yaw_rad, Closed(0.0, M_PI / 2),
+             "rad, ± uniform");
   });
   f.Section(
       "world", [&] { Visit(f, o.world); }, [&] { o.world.Validate(); });

@@ -33,6 +33,10 @@ struct Demonstration {
   int format_version = kFormatVersion;
   std::string task;         ///< Task name, e.g. "lift_rack".
   std::string created_by;   ///< e.g. "odil 0.1.0 sim demonstrator, seed 3".
+  /// The simulated robot instance and cameras the demo was recorded on
+  /// (sim::World::LabDescription(): robot_seed and the fixed errors); "" for a demo from real
+  /// hardware or an older odil. A trial must run on the same lab (trial::RunTrial checks).
+  std::string sim_lab;
   robot::Arm servo_arm = robot::Arm::kRight;
   /// Joint state of both arms when the bottleneck images were captured.
   robot::JointState bottleneck_state;

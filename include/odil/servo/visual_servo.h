@@ -2,6 +2,7 @@
 // The interface every visual servo controller implements (ODIL's ThreeStageServo and the
 // baselines), so that one runner, one evaluator and one benchmark drive them all.
 
+#include <deque>
 #include <optional>
 #include <string>
 
@@ -22,7 +23,17 @@ struct StepInputs {
   geometry::Pose X_RCg;  ///< Calibrated, current.
   const camera::RgbdFrame* wrist = nullptr;
   geometry::Pose X_ECw;  ///< Calibrated, current.
+  /// The joints when the wrist frame was taken: a frame shows the past (its stamp_s is behind
+  /// t_s by the camera's latency, docs/reality-gap.md), so a wrist estimate is lifted into R
+  /// from where the camera was then. RunServo interpolates its recent readings at the frame's
+  /// stamp; equal to joint_state when there is no frame or no history.
+  robot::JointState wrist_joint_state;
 };
+
+/// The readings of `history` (oldest first, at increasing stamps) interpolated linearly at
+/// stamp_s; clamped to the first / last reading outside their span. `history` must not be
+/// empty.
+robot::JointState JointStateAt(const std::deque<robot::JointState>& history, double stamp_s);
 
 /// What one Step decided and saw (for logs, reports and the evaluator's timeline).
 struct StepRecord {

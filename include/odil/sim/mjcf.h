@@ -31,6 +31,8 @@ struct MjcfOptions {
   double timestep_s = 0.002;  ///< Physics step: 2 ms keeps stiff position servos stable.
   int offscreen_samples = 4;  ///< MSAA for RGB.
   std::vector<CameraGeometry> cameras;  ///< Global and wrist cameras (to size the buffer).
+  /// The two arms' links collide with each other (World sets it from reality.hands).
+  bool arm_collisions = false;
   /// Joint PD servo, for joints 1-4 and 5-7: stiffness kp (N m/rad) of the position actuator
   /// and damping kd (N m s/rad) as MuJoCo joint damping, which the Euler integrator treats
   /// implicitly (stable at any gain; an explicit velocity actuator with these gains went

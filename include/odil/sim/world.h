@@ -8,7 +8,9 @@
 #include <mujoco/mujoco.h>
 
 #include <array>
+#include <deque>
 #include <memory>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
@@ -19,6 +21,7 @@
 #include "odil/robot/description.h"
 #include "odil/robot/rgbd_camera.h"
 #include "odil/sim/mjcf.h"
+#include "odil/sim/reality.h"
 #include "odil/sim/renderer.h"
 #include "odil/sim/scene.h"
 
@@ -86,6 +89,9 @@ struct WorldOptions {
   /// Resolution, field of view and noise of each camera model; every camera slot of the World
   /// takes its model from here by the name its scene / robot description gives.
   CameraModels cameras;
+  /// The effects of real hardware (reality.h, docs/reality-gap.md); RealityOptions::Ideal()
+  /// for the ideal world.
+  RealityOptions reality;
   void Validate() const;
 };
 
@@ -108,6 +114,10 @@ class World {
   const robot::RobotDescription& robot_description() const { return robot_; }
   const SceneDescription& scene() const { return scene_; }
   const WorldOptions& options() const { return options_; }
+  /// The robot instance and cameras (reality.h, "the lab") in one line: robot_seed and the
+  /// fixed errors that are on, e.g. "robot_seed 1; kinematic errors 0.0005 rad, 0.0002 m;
+  /// intrinsics error 0.01, 3 px". A demo records it; a trial on another lab is refused.
+  std::string LabDescription() const;
   const mjModel* model() const { return model_; }
   const mjData* data() const { return data_; }
   double time_s() const;
@@ -117,6 +127,10 @@ class World {
   /// trial with stage "physics" and this text (docs/scenes.md, "Physics that cannot silently
   /// break").
   const std::string& physics_problem() const { return physics_problem_; }
+  /// The first contact between the two arms (reality.hands.arm_collisions), e.g. "the arms
+  /// collided at t = 3.120 s: left/link6 and right/finger_a"; "" if they never touched. The
+  /// evaluator reports it as its own failure cause ("collision").
+  const std::string& arm_collision() const { return arm_collision_; }
 
   // --- Physics and the low-level servo -------------------------------------------------
   /// Advances physics by one control period (interpolating the joint targets).
@@ -127,8 +141,11 @@ class World {
   /// velocity limits allow (linear interpolation, clamped to limits).
   void SetArmTarget(robot::Arm arm, const robot::ArmJoints& q_target_rad);
   void SetGripperTarget(robot::Arm arm, double opening_m, double max_force_n);
-  robot::JointState joint_state() const;
-  /// Places an arm at a configuration at rest (scene set-up; not for controllers).
+  /// The joint readings (what the robot's encoders report, reality.robot: zero offsets,
+  /// quantisation, noise), stamped with the simulation time: one sample per instant (reads at
+  /// the same time return the same values; each new instant draws new read noise).
+  robot::JointState joint_state();
+  /// Places an arm at rest where its encoders read `q_rad` (scene set-up; not for controllers).
   void ResetArm(robot::Arm arm, const robot::ArmJoints& q_rad);
   /// Sets the gripper opening at rest (scene set-up).
   void ResetGripper(robot::Arm arm, double opening_m);
@@ -140,7 +157,11 @@ class World {
   const std::string& camera_name(int index) const;
   robot::CameraMount camera_mount(int index) const;
   robot::Arm camera_arm(int index) const;
+  /// The intrinsics the camera reports (and the controller uses): the true ones with the
+  /// factory-calibration error of reality.cameras.
   camera::Intrinsics camera_intrinsics(int index) const;
+  /// The intrinsics the images are rendered with (evaluator only).
+  camera::Intrinsics true_camera_intrinsics(int index) const;
   /// The camera's model, as taken from options().cameras.
   const CameraModel& camera_model(int index) const;
   /// The calibrated (imprecise) extrinsics the controller is given: X_RC or X_EC.
@@ -160,6 +181,15 @@ class World {
   geometry::Pose TrueCameraExtrinsics(int index) const;
   /// True pose of the TCP (E) of an arm in R.
   geometry::Pose TcpPoseInRobot(robot::Arm arm) const;
+  /// True pose of the TCP in R with the arm where its encoders would read `q_reading_rad`
+  /// (the robot's kinematic errors included; the world is not changed). The evaluator's way
+  /// from a demonstration's recorded bottleneck_state to where the TCP truly was.
+  geometry::Pose TrueTcpPoseAtReading(robot::Arm arm, const robot::ArmJoints& q_reading_rad) const;
+  /// The robot instance's joint zero offsets δ (reading = true + δ), zero when
+  /// reality.robot.kinematic_errors is off.
+  const robot::ArmJoints& joint_offsets(robot::Arm arm) const {
+    return servos_[robot::Index(arm)].offset;
+  }
   /// Pose of body `name` in R (objects, links).
   geometry::Pose BodyPoseInRobot(const std::string& body_name) const;
   geometry::Pose ObjectPose(const std::string& object_name) const;
@@ -169,9 +199,22 @@ class World {
  private:
   void Step();
   void NotePhysicsWarnings();  // Keeps the first warning MuJoCo raised (physics_problem_).
+  void NoteArmCollision();     // Keeps the first contact between the arms (arm_collision_).
   void ComputeControls();
   void ForgetSolverWarmstart();
   int BodyId(const std::string& name) const;
+  void DrawLabErrors();  // reality: the robot instance's and the cameras' fixed errors.
+  struct ArmServo;
+  void StartSegment(ArmServo& s, const robot::ArmJoints& goal_true_rad, double t_s);
+  void ApplyDueCommands();
+  void RememberState();  // Appends qpos to history_ (frame age, motion blur).
+  // After a set-up teleport: no frame shows the state before it, no reading is reused.
+  void ForgetHistory() {
+    history_.clear();
+    last_reading_.reset();
+  }
+  // Poses the scratch data at the state closest to (not after) t_s from history_ (or now).
+  void PoseScratchAt(double t_s) const;
 
   struct CameraSlot {
     std::string name;
@@ -179,7 +222,10 @@ class World {
     robot::CameraMount mount = robot::CameraMount::kEyeToHand;
     robot::Arm arm = robot::Arm::kRight;
     CameraModel model;
-    camera::Intrinsics intrinsics;
+    camera::Intrinsics intrinsics;       ///< Reported (with the factory-calibration error).
+    camera::Intrinsics true_intrinsics;  ///< Rendered.
+    double age_s = 0.0;                  ///< reality.timing frame age of this camera.
+    Eigen::Vector3d channel_gain = Eigen::Vector3d::Ones();  ///< Exposure x white balance (RGB).
     geometry::Pose X_true;        ///< X_RC or X_EC.
     geometry::Pose X_calibrated;
   };
@@ -189,10 +235,19 @@ class World {
     std::array<int, robot::kArmDof> actuator{};
     std::array<int, 2> finger_qpos_adr{};
     std::array<int, 2> finger_actuator{};
+    // start, goal, filtered: the joint controller's reference, in true joint angles.
     robot::ArmJoints start, goal, lower, upper, max_velocity;
+    robot::ArmJoints filtered = robot::ArmJoints::Zero();  ///< After the reference low-pass.
     robot::ArmJoints reference_velocity = robot::ArmJoints::Zero();
+    robot::ArmJoints offset = robot::ArmJoints::Zero();  ///< Encoder zero offsets δ.
     double segment_start_s = 0.0;
     int tcp_site = -1;
+    /// Targets sent but not yet in effect (dead time): when each takes effect, true angles.
+    std::deque<std::pair<double, robot::ArmJoints>> pending;
+  };
+  struct Snapshot {
+    double t_s = 0.0;
+    std::vector<double> qpos;
   };
 
   robot::RobotDescription robot_;
@@ -201,11 +256,18 @@ class World {
   mjModel* model_ = nullptr;
   mjData* data_ = nullptr;
   std::string physics_problem_;
+  std::string arm_collision_;
+  std::vector<int> geom_arm_;  ///< Arm index per geom (its name's prefix), -1 for others.
   std::unique_ptr<Renderer> renderer_;
   std::vector<CameraSlot> cameras_;
   std::array<ArmServo, robot::kNumArms> servos_;
   std::vector<int> geom_to_object_;  ///< Scene object index per geom, -1 for others.
   std::mt19937_64 noise_rng_;
+  std::mt19937_64 reading_rng_;                    ///< Joint read noise.
+  std::optional<robot::JointState> last_reading_;  ///< The sample of this instant.
+  std::deque<Snapshot> history_;                   ///< Recent states, for frames with an age.
+  double history_span_s_ = 0.0;                    ///< How far back history_ must reach.
+  mjData* scratch_ = nullptr;                      ///< For past states and what-if kinematics.
 };
 
 }  // namespace odil::sim

@@ -69,9 +69,16 @@ struct TrialOptions {
   servo::DinoBotServoOptions dinobot;
   servo::RoboTapServoOptions robotap;
   coordination::AdaptOptions adapt;
-  /// The wrist-only baselines start this far above the true test bottleneck (m), as the paper
-  /// placed them by hand ("approximately 10 cm above the bottleneck").
+  /// The wrist-only baselines start as a person would place them by hand (the paper:
+  /// "approximately 10 cm above the bottleneck", Section IV-B): this far above the true test
+  /// bottleneck (m), moved by a uniform planar offset within ±baseline_start_xy_m, tilted by a
+  /// uniform angle up to baseline_start_tilt_rad about a random horizontal axis and turned by a
+  /// uniform yaw within ±baseline_start_yaw_rad about R's z (seeded by the trial seed; the same
+  /// draw for every baseline). All zero but the height: the exact bottleneck pose, 10 cm up.
   double baseline_start_height_m = 0.10;
+  double baseline_start_xy_m = 0.02;
+  double baseline_start_tilt_rad = 3.0 * M_PI / 180.0;
+  double baseline_start_yaw_rad = 12.0 * M_PI / 180.0;
   /// Keep every captured frame's RGB (for a video); memory grows by ~1.2 MB per frame.
   bool keep_frames = false;
   /// If not empty, the servo phase is recorded into this folder (docs/playback.md): every frame
@@ -85,6 +92,11 @@ struct TrialOptions {
   /// `odil run`'s status line). Called on the trial's thread; keep it cheap.
   std::function<void(const TrialStatus&)> on_status;
 };
+
+/// Where the wrist-only baselines start (in R) for a trial whose true test bottleneck is
+/// X_RBt_true: TrialOptions::baseline_start_*, drawn from `seed` alone.
+geometry::Pose BaselineStartPose(const geometry::Pose& X_RBt_true, const TrialOptions& options,
+                                 std::uint64_t seed);
 
 /// The servo timeout of `options.method` (robot time, s).
 double ServoTimeout(const TrialOptions& options);
@@ -108,7 +120,8 @@ struct TrialResult {
   tasks::Condition condition = tasks::Condition::k4Dof;
   std::uint64_t seed = 0;
   bool success = false;
-  /// "servo", "adapt", "execute", "task" or "" (success / interrupted); and why.
+  /// "setup", "servo", "adapt", "execute", "task", "physics" (a MuJoCo warning), "collision"
+  /// (the arms touched each other) or "" (success / interrupted); and why.
   std::string failure_stage;
   std::string failure_reason;
   bool interrupted = false;

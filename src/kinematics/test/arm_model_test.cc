@@ -59,7 +59,11 @@ sim::SceneDescription EmptyScene() {
 class FkVsMujoco : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    world_ = std::make_unique<sim::World>(Description(), EmptyScene(), sim::WorldOptions{});
+    // The ideal world: the nominal model must be MuJoCo's robot exactly; the realistic world's
+    // kinematic errors (reality.robot) are measured in sim/test/reality_test.cc.
+    sim::WorldOptions options;
+    options.reality = sim::RealityOptions::Ideal();
+    world_ = std::make_unique<sim::World>(Description(), EmptyScene(), options);
   }
   static void TearDownTestSuite() { world_.reset(); }
   static std::unique_ptr<sim::World> world_;

@@ -94,7 +94,8 @@ TEST_F(WorldTest, RenderedDepthMatchesSceneGeometry) {
     for (int u = 0; u < cap.frame.depth_m.cols; u += 7) {
       const float z = cap.frame.depth_m.at<float>(v, u);
       if (z <= 0.0f) continue;
-      const Eigen::Vector3d p_RQ = X_RC * camera::Lift(cap.frame.intrinsics, u, v, z);
+      // The true intrinsics: the frame's carry the factory-calibration error (reality.cameras).
+      const Eigen::Vector3d p_RQ = X_RC * camera::Lift(world_->true_camera_intrinsics(0), u, v, z);
       const Eigen::Vector3d p_OQ = X_RO.inverse() * p_RQ;
       const bool inside_box_xy = std::abs(p_OQ.x()) < 0.065 && std::abs(p_OQ.y()) < 0.045;
       if (cap.task_mask.at<unsigned char>(v, u) && inside_box_xy && p_OQ.z() > 0.075) {
@@ -122,7 +123,8 @@ TEST_F(WorldTest, TaskMaskCoversExactlyTheTaskObject) {
       for (int u = 0; u < cap.task_mask.cols; u += 3) {
         const float z = cap.frame.depth_m.at<float>(v, u);
         if (z <= 0.0f) continue;
-        const Eigen::Vector3d p_OQ = X_OR * (X_RC * camera::Lift(cap.frame.intrinsics, u, v, z));
+        const Eigen::Vector3d p_OQ =
+            X_OR * (X_RC * camera::Lift(world_->true_camera_intrinsics(cam), u, v, z));
         // Within 2 mm of the box (half sizes 0.07 x 0.05 x 0.04, centre at z = 0.04).
         const bool on_box = std::abs(p_OQ.x()) < 0.072 && std::abs(p_OQ.y()) < 0.052 &&
                             p_OQ.z() > -0.002 && p_OQ.z() < 0.082;
@@ -278,7 +280,8 @@ double ShareOfMaskOnTheBox(const World& world, int cam, const Capture& cap, int*
     for (int u = 0; u < cap.task_mask.cols; ++u) {
       const float z = cap.frame.depth_m.at<float>(v, u);
       if (z <= 0.0f || cap.task_mask.at<unsigned char>(v, u) == 0) continue;
-      const Eigen::Vector3d p_OQ = X_OR * (X_RC * camera::Lift(cap.frame.intrinsics, u, v, z));
+      const Eigen::Vector3d p_OQ =
+          X_OR * (X_RC * camera::Lift(world.true_camera_intrinsics(cam), u, v, z));
       ++in_mask;
       on_box += std::abs(p_OQ.x()) < 0.072 && std::abs(p_OQ.y()) < 0.052 && p_OQ.z() > -0.002 &&
                 p_OQ.z() < 0.082;
@@ -339,7 +342,8 @@ TEST(WorldCameras, ConfiguredModelsReachTheRenderedFrames) {
   for (int cam = 0; cam < 2; ++cam) {
     const CameraModel& m = *models[cam];
     EXPECT_EQ(world.camera_model(cam).name, cam == 0 ? "d415" : "d405");
-    const camera::Intrinsics K = world.camera_intrinsics(cam);
+    // The rendering's intrinsics; the reported ones add the factory error (reality_test.cc).
+    const camera::Intrinsics K = world.true_camera_intrinsics(cam);
     const camera::Intrinsics expected =
         camera::Intrinsics::FromFovY(m.width, m.height, m.fovy_deg * kDegToRad);
     EXPECT_EQ(K.width, m.width) << "camera " << cam;
@@ -354,7 +358,7 @@ TEST(WorldCameras, ConfiguredModelsReachTheRenderedFrames) {
     EXPECT_EQ(cap.frame.depth_m.cols, m.width) << "camera " << cam;
     EXPECT_EQ(cap.frame.depth_m.rows, m.height) << "camera " << cam;
     EXPECT_EQ(cap.task_mask.cols, m.width) << "camera " << cam;
-    EXPECT_EQ(cap.frame.intrinsics.fx, K.fx) << "camera " << cam;
+    EXPECT_EQ(cap.frame.intrinsics.fx, world.camera_intrinsics(cam).fx) << "camera " << cam;
 
     // Silhouette size: rasterisation and the mask's edge pixels are within ~1 px of the
     // projected rectangle; the preset's field of view (42.5 / 58 deg instead of 50 / 65) would

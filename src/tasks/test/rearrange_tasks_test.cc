@@ -46,6 +46,9 @@ Recorded Record(const std::string& task_name, const DemonstratorOptions& options
   r.task = LoadTask(task_name);
   sim::WorldOptions world_options;
   world_options.seed = 5;
+  // The ideal robot: the scripted mistakes below are measured against the play of the grasps,
+  // which the robot's own millimetre of kinematic error (reality.robot) would add to.
+  world_options.reality = sim::RealityOptions::Ideal();
   r.world = MakeWorld(r.task, world_options);
   if (placement_seed) {
     ApplyTestPlacement(*r.world, SampleTestPlacement(r.task, Condition::k4Dof, *placement_seed));

@@ -407,10 +407,14 @@ TEST(TrialConfig, CameraModelFromTheFileReachesTheFrames) {
   const camera::Intrinsics K = camera::Intrinsics::FromFovY(424, 240, 60.0 * M_PI / 180.0);
   EXPECT_EQ(frame.intrinsics.width, 424);
   EXPECT_EQ(frame.intrinsics.height, 240);
-  EXPECT_DOUBLE_EQ(frame.intrinsics.fy, K.fy);
-  EXPECT_DOUBLE_EQ(frame.intrinsics.fx, K.fx);
-  EXPECT_DOUBLE_EQ(frame.intrinsics.cx, 211.5);
-  EXPECT_DOUBLE_EQ(frame.intrinsics.cy, 119.5);
+  // Rendered with K; the frame reports K with the camera's factory error (reality.cameras).
+  const camera::Intrinsics rendered = world.true_camera_intrinsics(1);
+  EXPECT_DOUBLE_EQ(rendered.fy, K.fy);
+  EXPECT_DOUBLE_EQ(rendered.fx, K.fx);
+  EXPECT_DOUBLE_EQ(rendered.cx, 211.5);
+  EXPECT_DOUBLE_EQ(rendered.cy, 119.5);
+  EXPECT_EQ(frame.intrinsics.fx, world.camera_intrinsics(1).fx);
+  EXPECT_EQ(frame.intrinsics.cx, world.camera_intrinsics(1).cx);
   EXPECT_EQ(world.camera_intrinsics(0).width, 1280);
 }
 

@@ -202,3 +202,48 @@ TEST(Trial, RefusesADemoThatDisagreesWithItselfOrTheTask) {
 
 }  // namespace
 }  // namespace odil::trial
+
+namespace odil::trial {
+namespace {
+
+// A demo records its lab (the simulated robot instance and cameras, reality.h); a trial on
+// another robot_seed, or with the robot's kinematic errors switched off, is refused naming both.
+TEST(Trial, RefusesATrialOnAnotherRobotThanTheDemos) {
+  const tasks::TaskSpec task = tasks::LoadTask("lift_rack");
+  sim::WorldOptions recorded;
+  recorded.sensor_noise = false;
+  const sim::World demo_world(robot::DefaultRobotDescription(), task.scene, recorded);
+  demo::Demonstration demo = CameraOnlyDemo(task, demo_world);
+  demo.sim_lab = demo_world.LabDescription();
+  EXPECT_NE(demo.sim_lab.find("robot_seed 1; kinematic errors"), std::string::npos) << demo.sim_lab;
+  auto error_of = [&](const sim::WorldOptions& world) {
+    try {
+      TrialOptions options;
+      options.world = world;
+      options.world.cameras.d405.width = 424;  // Fails at the camera check if it gets there.
+      (void)RunTrial(demo, task, options);
+    } catch (const std::exception& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(error_of(recorded).find("world.cameras.d405"), std::string::npos);  // Same lab: past.
+  sim::WorldOptions other = recorded;
+  other.reality.robot_seed = 2;
+  std::string err = error_of(other);
+  EXPECT_NE(err.find("recorded on another simulated robot and cameras (demo.yaml sim_lab: "
+                     "robot_seed 1;"),
+            std::string::npos)
+      << err;
+  EXPECT_NE(err.find("this trial's world (robot_seed 2;"), std::string::npos) << err;
+  other = recorded;
+  other.reality.robot.kinematic_errors = false;
+  err = error_of(other);
+  EXPECT_NE(err.find("another simulated robot"), std::string::npos) << err;
+  // A demo without a lab (real hardware, an older odil) is not checked.
+  demo.sim_lab.clear();
+  EXPECT_NE(error_of(other).find("world.cameras.d405"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace odil::trial
