@@ -1,5 +1,6 @@
 #include "odil/sim/mjcf.h"
 
+#include <algorithm>
 #include <iomanip>
 #include <sstream>
 
@@ -171,6 +172,13 @@ void WriteArm(const robot::ArmDescription& arm, const MjcfOptions& opt, std::ost
 
 }  // namespace
 
+ContactCapacity ContactCapacityFor(int geoms) {
+  ContactCapacity c;
+  c.nconmax = 100 + 8 * std::max(0, geoms);
+  c.njmax = 6 * c.nconmax + 200;
+  return c;
+}
+
 GeneratedModel GenerateWorldMjcf(const robot::RobotDescription& robot,
                                  const SceneDescription& scene, const MjcfOptions& opt) {
   GeneratedModel out;
@@ -261,17 +269,30 @@ GeneratedModel GenerateWorldMjcf(const robot::RobotDescription& robot,
     world << "    </body>\n";
   }
 
+  // Every geom written counts (visual-only ones too: a little more capacity than needed).
+  ContactCapacity capacity{opt.nconmax, opt.njmax};
+  if (capacity.nconmax <= 0 || capacity.njmax <= 0) {
+    const std::string body = world.str();
+    int geoms = 0;
+    for (std::size_t at = body.find("<geom"); at != std::string::npos;
+         at = body.find("<geom", at + 1)) {
+      ++geoms;
+    }
+    capacity = ContactCapacityFor(geoms);
+  }
   std::ostringstream xml;
   xml << "<mujoco model=\"odil:" << scene.name << "\">\n"
       << "  <compiler angle=\"radian\" autolimits=\"true\"/>\n"
       << "  <option timestep=\"" << Num(opt.timestep_s)
       << "\" integrator=\"Euler\" cone=\"elliptic\" impratio=\"10\"/>\n"
       << "  <statistic extent=\"2\" center=\"0.4 0 0.2\"/>\n"
+      << "  <size nconmax=\"" << capacity.nconmax << "\" njmax=\"" << capacity.njmax << "\"/>\n"
       << "  <visual>\n"
       << "    <global offwidth=\"" << offwidth << "\" offheight=\"" << offheight << "\"/>\n"
       << "    <quality offsamples=\"" << opt.offscreen_samples << "\" shadowsize=\"2048\"/>\n"
       << "    <map znear=\"0.01\" zfar=\"5\"/>\n"
-      << "    <headlight ambient=\"0.25 0.25 0.25\" diffuse=\"0.35 0.35 0.35\" specular=\"0.05 0.05 0.05\"/>\n"
+      << "    <headlight ambient=\"0.25 0.25 0.25\" diffuse=\"0.35 0.35 0.35\" specular=\"0.05 "
+         "0.05 0.05\"/>\n"
       << "  </visual>\n"
       << "  <default>\n"
       << "    <geom solref=\"0.01 1\" solimp=\"0.95 0.99 0.001\"/>\n"

@@ -199,8 +199,7 @@ World::World(robot::RobotDescription robot, SceneDescription scene, WorldOptions
   }
   mjcf.offscreen_samples = options_.render.msaa_samples;
   mjcf.arm_collisions = options_.reality.hands.arm_collisions;
-  const GeneratedModel generated = GenerateWorldMjcf(robot_, scene_, mjcf);
-  model_ = LoadFromMemory(generated);
+  model_ = LoadFromMemory(GenerateWorldMjcf(robot_, scene_, mjcf));
   data_ = mj_makeData(model_);
   scratch_ = mj_makeData(model_);
 
@@ -465,8 +464,8 @@ void World::NotePhysicsWarnings() {
     physics_problem_ = at + std::string(mju_warningText(w, data_->warning[w].lastinfo));
     if (w == mjWARN_CONTACTFULL) {
       physics_problem_ +=
-          " (the scene's resting contacts exceed the contact buffer: fewer or "
-          "simpler objects, or a larger world.mjcf contact capacity)";
+          " (the scene's contacts exceed the contact buffer: fewer or simpler objects, or a "
+          "larger world.mjcf.nconmax and njmax)";
     }
     return;
   }

@@ -347,6 +347,8 @@ void Visit(Fields& f, sim::MjcfOptions& o) {
   f.Number("kp_distal", o.kp_distal, Gt(0.0), "N m/rad");
   f.Number("kd_distal", o.kd_distal, Ge(0.0), "N m s/rad");
   f.Number("armature", o.armature, Ge(0.0), "kg m^2");
+  f.Integer("nconmax", o.nconmax, Closed(0, 1000000), "contacts, 0 = sized for the scene");
+  f.Integer("njmax", o.njmax, Closed(0, 6000000), "constraint rows, 0 = sized for the scene");
 }
 
 // Camera models (docs/camera.md). Ranges: the noise models' Validate() for single fields, plus an

@@ -33,6 +33,11 @@ struct MjcfOptions {
   std::vector<CameraGeometry> cameras;  ///< Global and wrist cameras (to size the buffer).
   /// The two arms' links collide with each other (World sets it from reality.hands).
   bool arm_collisions = false;
+  /// Contact and constraint capacity (MJCF <size nconmax njmax>); 0 = sized for the scene,
+  /// ContactCapacityFor(the number of geoms written). MuJoCo's own defaults (100 contacts, 500
+  /// rows) are too small for a cluttered scene.
+  int nconmax = 0;
+  int njmax = 0;
   /// Joint PD servo, for joints 1-4 and 5-7: stiffness kp (N m/rad) of the position actuator
   /// and damping kd (N m s/rad) as MuJoCo joint damping, which the Euler integrator treats
   /// implicitly (stable at any gain; an explicit velocity actuator with these gains went
@@ -50,6 +55,17 @@ struct GeneratedModel {
   /// Files for MuJoCo's virtual file system: name -> bytes (PNG textures).
   std::map<std::string, std::vector<unsigned char>> files;
 };
+
+/// Contacts a compiled world may need at rest and in use: MuJoCo's default 100, plus 8 for each
+/// geom that can collide (a box resting on a box makes up to 8 contacts; a user's task with 92
+/// resting contacts overflowed the default buffer and its objects fell through the table).
+/// `njmax` is sized from it: 6 rows per contact (an elliptic cone with condim 4 takes 4, pyramidal
+/// condim 4 takes 6) plus 200 for joint limits and equality constraints.
+struct ContactCapacity {
+  int nconmax = 0;
+  int njmax = 0;
+};
+ContactCapacity ContactCapacityFor(int geoms);
 
 GeneratedModel GenerateWorldMjcf(const robot::RobotDescription& robot,
                                  const SceneDescription& scene, const MjcfOptions& options);

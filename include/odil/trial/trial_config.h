@@ -16,9 +16,9 @@
 // --video), record_dir and record_demo_path (the CLI's --record), world.seed (replaced by the
 // trial seed), servo.six_dof (set by the condition),
 // servo.control_period_s (always world.control_period_s: the servo runs at the robot's rate),
-// servo.ik.mode (ThreeStageServo always tracks the full twist), world.mjcf.cameras and
-// world.mjcf.offscreen_samples (filled by sim::World from the camera models and
-// world.render.msaa_samples).
+// servo.ik.mode (ThreeStageServo always tracks the full twist), world.mjcf.cameras,
+// world.mjcf.offscreen_samples and world.mjcf.arm_collisions (filled by sim::World from the
+// camera models, world.render.msaa_samples and world.reality.hands).
 
 #include <string>
 #include <vector>

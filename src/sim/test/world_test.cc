@@ -251,6 +251,23 @@ TEST(World, AMujocoWarningIsKeptAsThePhysicsProblem) {
   EXPECT_EQ(world.physics_problem(), problem);
 }
 
+// The contact capacity is sized for the scene (issue 20: a user's 92 resting contacts filled
+// MuJoCo's default 100 and objects fell through the table); world.mjcf.nconmax / njmax set it.
+TEST(World, ContactCapacityIsSizedForTheScene) {
+  World world(robot::DefaultRobotDescription(), LoadScene("default"), NoiselessOptions());
+  const ContactCapacity expected = ContactCapacityFor(world.model()->ngeom);
+  EXPECT_EQ(world.model()->nconmax, expected.nconmax);
+  EXPECT_EQ(world.model()->njmax, expected.njmax);
+  EXPECT_GT(world.model()->nconmax, 100);                       // MuJoCo's default.
+  EXPECT_GE(world.model()->njmax, 4 * world.model()->nconmax);  // Rows for every contact.
+  WorldOptions set = NoiselessOptions();
+  set.mjcf.nconmax = 1234;
+  set.mjcf.njmax = 5678;
+  World configured(robot::DefaultRobotDescription(), LoadScene("default"), set);
+  EXPECT_EQ(configured.model()->nconmax, 1234);
+  EXPECT_EQ(configured.model()->njmax, 5678);
+}
+
 // --- Camera models from WorldOptions (docs/camera.md, "Changing the camera models") ---------
 
 constexpr double kDegToRad = M_PI / 180.0;
