@@ -395,6 +395,14 @@ std::map<std::string, std::string> EnsureDemos(const fs::path& out, const Manife
       log.Line("demo " + name + ": FAILED: " + failed[name]);
       continue;
     }
+    // As `odil demo` refuses them: a broken simulation or arms that ran into each other.
+    const std::string broken =
+        !world->physics_problem().empty() ? world->physics_problem() : world->arm_collision();
+    if (!broken.empty()) {
+      failed[name] = "the demonstration is unusable: " + broken;
+      log.Line("demo " + name + ": FAILED: " + failed[name]);
+      continue;
+    }
     demo::SaveDemonstration(recorded.demonstration, dir, /*force=*/true);
     log.Line("demo " + name + ": recorded in " +
              DurationText(std::chrono::duration<double>(Clock::now() - t0).count()));

@@ -25,9 +25,12 @@ scene:
     - {name: lid, file: objects/cooker_lid.yaml, pose: {xyz: [0.42, 0.0, 0.06]}}
     - {name: block, file: objects/food_block.yaml, pose: {xyz: [0.2, -0.4, 0.05]}}   # replaced by the initial grasp
 task_object: cooker
-# Right TCP 20 cm above the cooker's right half (6 cm towards -y, clear of the left gripper's
-# way down to the knob); the wrist camera, 7.5 cm further out, sees the whole printed top.
-bottleneck: {pose: {xyz: [0.0, -0.06, 0.20], rpy_deg: [180, 0, -90]}}
+# Right TCP 22 cm above the cooker, 10 cm towards -y, clear of the left arm's way down to the
+# knob; the wrist camera, 7.5 cm further out, sees the whole printed top. With the arms solid to
+# each other (docs/reality-gap.md) the earlier 6 cm / 20 cm let the left elbow hit the waiting
+# right arm once the cooker turned: odil run seeds 2000-2002 (4dof), 0 of 3 at 6 cm, 2 of 3 at
+# 10 cm, 1 of 2 at 12 cm / 24 cm (the rest collisions between the arms' upper links).
+bottleneck: {pose: {xyz: [0.0, -0.10, 0.22], rpy_deg: [180, 0, -90]}}
 initial_grasps:
   # The block's centre on the approach axis 24 mm below the TCP: its top 12 mm below the pad
   # centres, 11 mm of it below the finger tips.
@@ -44,9 +47,11 @@ script:
     settle_s: 0.5
     left:  {gripper: {opening: 0.0, force: 15}}
   - name: left_lift
-    left:  {move: {frame: relative, pose: {xyz: [0, 0, 0.14]}, speed: 0.05}}
+    # Up and away from the right arm at once: lifted straight up, the left wrist met the right
+    # one (the demonstration's arms collided at t = 11.6 s).
+    left:  {move: {frame: relative, pose: {xyz: [0, 0.05, 0.14]}, speed: 0.05}}
   - name: left_aside
-    left:  {move: {frame: relative, pose: {xyz: [0, 0.10, 0.0]}, speed: 0.05}}
+    left:  {move: {frame: relative, pose: {xyz: [0, 0.05, 0.0]}, speed: 0.05}}
   - name: right_above_well
     right: {move: {object: cooker, pose: {xyz: [0.0, 0.0, 0.13], rpy_deg: [180, 0, -90]}, speed: 0.05}}
   - name: right_lower
