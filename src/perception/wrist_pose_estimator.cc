@@ -332,6 +332,13 @@ WristEstimate WristPoseEstimator::EstimateOnce(const camera::RgbdFrame& live,
     std::ostringstream os;
     os << est.num_valid_depth << " of " << est.num_bidirectional
        << " object matches have valid depth in both images, need " << options_.min_matches;
+    // A depth image with no valid pixel at all is a sensor condition, not a matching problem:
+    // say so (issue 23; NaN compares false, so only finite positive depths count).
+    const cv::Mat valid = live.depth_m > 0.0f;
+    if (cv::countNonZero(valid) == 0) {
+      os << "; the live wrist depth image has no valid pixel (all 0 or NaN): the camera is "
+            "closer than its minimum range to what it sees, or its depth stream failed";
+    }
     return fail(WristEstimateStatus::kTooFewValidDepth, os.str());
   }
 

@@ -554,6 +554,14 @@ TEST(WristPoseEstimator, BadInputGivesStatusesNotCrashes) {
   camera::RgbdFrame no_depth = camera::Clone(good);
   no_depth.depth_m.setTo(0.0f);
   EXPECT_EQ(status(no_depth), WristEstimateStatus::kTooFewValidDepth);
+  {
+    WristPoseEstimator e(f.bottleneck.frame, f.bottleneck.object_mask);
+    const std::string message = e.Estimate(no_depth).message;
+    EXPECT_NE(message.find("the live wrist depth image has no valid pixel"), std::string::npos)
+        << message;
+    // With some depth, the message stays about the matches.
+    EXPECT_EQ(e.Estimate(good).message.find("no valid pixel"), std::string::npos);
+  }
   camera::RgbdFrame nan_depth = camera::Clone(good);
   nan_depth.depth_m.setTo(std::numeric_limits<float>::quiet_NaN());
   EXPECT_EQ(status(nan_depth), WristEstimateStatus::kTooFewValidDepth);
