@@ -3,8 +3,9 @@
 #   1. the full suite (unit + simulation + CLI tests) on an optimised build with -Werror;
 #   2. the unit tests (all but the simulation and CLI ones) again under AddressSanitizer +
 #      UndefinedBehaviorSanitizer;
-#   3. the demo loader and task-file parser fuzzers (libFuzzer, clang), 60 s each
-#      (scripts/fuzz.sh, docs/bad-inputs.md).
+#   3. every fuzz target, one per reader of user files (libFuzzer, clang), 60 s each from the
+#      committed corpus (scripts/fuzz.sh, docs/bad-inputs.md). The unit tests of steps 1 and 2
+#      already replayed that corpus and every finding (ctest fuzz.replay.*).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
@@ -28,5 +29,5 @@ export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 ctest --test-dir build-asan --output-on-failure -j "$JOBS" --timeout 900 -L unit -LE "sim|cli"
 
 echo "== fuzzers (libFuzzer + ASan + UBSan) =="
-# A clang build of the two fuzz targets only (~3-5 min on 2 cores) and 60 s per target.
+# A clang build of the fuzz targets only and 60 s per target (both printed by scripts/fuzz.sh).
 ODIL_FUZZ_SECONDS="${ODIL_FUZZ_SECONDS:-60}" bash scripts/fuzz.sh

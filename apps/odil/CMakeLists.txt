@@ -3,8 +3,12 @@ if(NOT TARGET odil_sim)
   message(STATUS "odil app: sim module not built yet")
   return()
 endif()
-file(GLOB ODIL_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
+# The benchmarks (`odil bench ...`) live in bench/; their sources include the app's shared headers
+# (commands.h, run_output.h, ...) from this folder, hence the include directory.
+file(GLOB ODIL_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc
+     ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cc)
 add_executable(odil ${ODIL_APP_SOURCES})
+target_include_directories(odil PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 # KDL first among the shared libraries: Debian's libompl exports its own instantiation of
 # Eigen::JacobiSVD<MatrixXd> (built against a different Eigen configuration), and when libompl
 # precedes liborocos-kdl in the executable's dependencies the dynamic linker binds KDL's calls to

@@ -15,19 +15,19 @@ class OutputDir;
 namespace odil::app {
 
 void RegisterSimCommands(CLI::App& app);
-/// `odil bench kinematics` (apps/odil/bench_kinematics.cc).
+/// `odil bench kinematics` (apps/odil/bench/bench_kinematics.cc).
 void RegisterBenchKinematics(CLI::App& bench);
 /// `odil demo`, `odil run`, `odil tasks` (apps/odil/task_commands.cc).
 void RegisterTaskCommands(CLI::App& app);
-/// `odil bench matchers` (apps/odil/bench_matchers.cc).
+/// `odil bench matchers` (apps/odil/bench/bench_matchers.cc).
 void RegisterBenchMatchers(CLI::App& bench);
-/// `odil bench realdata` (apps/odil/bench_realdata.cc).
+/// `odil bench realdata` (apps/odil/bench/bench_realdata.cc).
 void RegisterBenchRealdata(CLI::App& bench);
-/// `odil bench tasks`, `odil bench tasks-merge` (apps/odil/bench_tasks.cc).
+/// `odil bench tasks`, `odil bench tasks-merge` (apps/odil/bench/bench_tasks.cc).
 void RegisterBenchTasks(CLI::App& bench);
-/// `odil bench stage1` (apps/odil/bench_stage1.cc).
+/// `odil bench stage1` (apps/odil/bench/bench_stage1.cc).
 void RegisterBenchStage1(CLI::App& bench);
-/// `odil bench ablate` (apps/odil/bench_ablate.cc): what each effect of real hardware costs.
+/// `odil bench ablate` (apps/odil/bench/bench_ablate.cc): what each effect of real hardware costs.
 void RegisterBenchAblate(CLI::App& bench);
 /// `odil pose` (apps/odil/pose_command.cc).
 void RegisterPoseCommand(CLI::App& app);

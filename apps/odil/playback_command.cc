@@ -60,6 +60,14 @@ std::string SourceString(const playback::Recording& recording, const char* key,
   return it->get<std::string>();
 }
 
+/// source.<key> if it is a string, else `fallback`, for what is only printed. json::value() would
+/// throw a type_error for a key of another type (`"task": 5` in a hand-edited recording).
+std::string SourceStringOr(const playback::Recording& recording, const char* key,
+                           const std::string& fallback) {
+  const auto it = recording.source.find(key);
+  return it != recording.source.end() && it->is_string() ? it->get<std::string>() : fallback;
+}
+
 /// How the recorded servo ended (the recording's `outcome`, written by trial::RunTrial).
 struct LiveOutcome {
   bool converged = false;
@@ -150,7 +158,7 @@ void RunPlayback(const PlaybackArgs& args) {
   if (!args.quiet) {
     std::fprintf(stderr, "playback: %zu periods of %s (%s, %s, %s, seed %s) through %s\n",
                  recording.periods.size(), dir.string().c_str(),
-                 recording.source.value("task", "?").c_str(), trial::ToString(options.method),
+                 SourceStringOr(recording, "task", "?").c_str(), trial::ToString(options.method),
                  tasks::ToString(options.condition), std::to_string(options.seed).c_str(),
                  servo->name().c_str());
   }

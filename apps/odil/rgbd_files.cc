@@ -2,12 +2,12 @@
 
 #include <cmath>
 #include <filesystem>
-#include <opencv2/imgcodecs.hpp>
 #include <sstream>
 #include <stdexcept>
 #include <vector>
 
 #include "odil/camera/image_io.h"
+#include "odil/config/user_path.h"
 
 namespace odil::app {
 
@@ -19,9 +19,11 @@ std::string SizeText(const cv::Size& s) {
 
 void RequireFile(const std::string& path, const std::string& argument) {
   if (path.empty()) throw std::runtime_error(argument + ": no file given");
-  if (!std::filesystem::is_regular_file(path)) {
+  const std::string problem = config::RegularFileProblem(path);
+  if (problem == "does not exist")
     throw std::runtime_error(argument + ": " + path + ": no such file");
-  }
+  if (!problem.empty())
+    throw std::runtime_error(argument + ": " + config::ShownText(path) + " " + problem);
 }
 
 }  // namespace
@@ -70,9 +72,11 @@ camera::Intrinsics ParseIntrinsics(const std::string& text, int width, int heigh
 
 cv::Size ReadImageSize(const std::string& path, const std::string& argument) {
   RequireFile(path, argument);
-  const cv::Mat image = cv::imread(path, cv::IMREAD_UNCHANGED);
-  if (image.empty()) throw std::runtime_error(argument + ": " + path + ": cannot decode image");
-  return image.size();
+  try {
+    return camera::ReadPngSize(path);  // From the header: the pixels are decoded once, later.
+  } catch (const std::exception& e) {
+    throw std::runtime_error(argument + ": " + e.what());
+  }
 }
 
 camera::RgbdFrame LoadRgbdFrame(const std::string& rgb_path, const std::string& rgb_argument,

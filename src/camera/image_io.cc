@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
+#include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
@@ -44,12 +45,49 @@ void Write(const char* function, const std::string& path, const cv::Mat& image) 
   }
 }
 
-// Reads with IMREAD_UNCHANGED so the caller can check bit depth and channel count itself
-// (the default flag would silently convert a 16-bit depth PNG to 8-bit colour).
-cv::Mat Read(const char* function, const std::string& path) {
+std::uint32_t BigEndian32(const unsigned char* bytes) {
+  return (std::uint32_t{bytes[0]} << 24) | (std::uint32_t{bytes[1]} << 16) |
+         (std::uint32_t{bytes[2]} << 8) | std::uint32_t{bytes[3]};
+}
+
+// The size a PNG declares, from its signature and IHDR chunk (which the PNG specification puts
+// first), checked before anything is decoded: OpenCV would otherwise hand any format it knows
+// to its decoder (a JPEG named .png loads, lossy) and allocate whatever a header declares, up
+// to 2^30 pixels, before the caller could compare the size with the intrinsics.
+cv::Size CheckedPngSize(const char* function, const std::string& path) {
   std::error_code ec;
   if (!std::filesystem::exists(path, ec)) Fail(function, path, "file does not exist");
   if (!std::filesystem::is_regular_file(path, ec)) Fail(function, path, "not a regular file");
+  // Signature (8 bytes), then the IHDR chunk: length 13 (4), type "IHDR" (4), width (4), height
+  // (4).
+  constexpr unsigned char kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  unsigned char head[24] = {};
+  std::ifstream in(path, std::ios::binary);
+  in.read(reinterpret_cast<char*>(head), sizeof(head));
+  const std::streamsize got = in ? static_cast<std::streamsize>(sizeof(head)) : in.gcount();
+  if (got < 8 || !std::equal(kSignature, kSignature + 8, head)) {
+    Fail(function, path, "not a PNG file (it does not start with the PNG signature)");
+  }
+  if (got < static_cast<std::streamsize>(sizeof(head)) || BigEndian32(head + 8) != 13 ||
+      !std::equal(head + 12, head + 16, "IHDR")) {
+    Fail(function, path, "could not be decoded as an image (no PNG header chunk)");
+  }
+  const std::uint32_t width = BigEndian32(head + 16);
+  const std::uint32_t height = BigEndian32(head + 20);
+  if (width == 0 || height == 0 || width > kMaxPngSide || height > kMaxPngSide ||
+      std::uint64_t{width} * height > kMaxPngPixels) {
+    Fail(function, path,
+         "the PNG declares " + std::to_string(width) + "x" + std::to_string(height) +
+             " pixels, beyond what odil reads (" + std::to_string(kMaxPngSide) + " per side, " +
+             std::to_string(kMaxPngPixels) + " in all)");
+  }
+  return cv::Size(static_cast<int>(width), static_cast<int>(height));
+}
+
+// Reads with IMREAD_UNCHANGED so the caller can check bit depth and channel count itself
+// (the default flag would silently convert a 16-bit depth PNG to 8-bit colour).
+cv::Mat Read(const char* function, const std::string& path) {
+  const cv::Size declared = CheckedPngSize(function, path);
   cv::Mat image;
   try {
     image = cv::imread(path, cv::IMREAD_UNCHANGED);
@@ -57,6 +95,7 @@ cv::Mat Read(const char* function, const std::string& path) {
     Fail(function, path, std::string("OpenCV could not decode the file: ") + e.what());
   }
   if (image.empty()) Fail(function, path, "could not be decoded as an image");
+  if (image.size() != declared) Fail(function, path, "decoded size differs from the PNG header");
   return image;
 }
 
@@ -68,6 +107,8 @@ void RequireType(const char* function, const std::string& path, const cv::Mat& i
 }
 
 }  // namespace
+
+cv::Size ReadPngSize(const std::string& path) { return CheckedPngSize("ReadPngSize", path); }
 
 void WriteRgbPng(const std::string& path, const cv::Mat& rgb) {
   if (rgb.empty()) Fail("WriteRgbPng", path, "the image is empty");

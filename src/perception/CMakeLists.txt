@@ -4,7 +4,7 @@ if(NOT ODIL_PERCEPTION_SOURCES)
   return()
 endif()
 odil_module(perception SOURCES ${ODIL_PERCEPTION_SOURCES}
-            DEPS odil::geometry odil::camera ${OpenCV_LIBS} PRIVATE_DEPS Open3D::Open3D)
+            DEPS odil::geometry odil::config odil::camera ${OpenCV_LIBS} PRIVATE_DEPS Open3D::Open3D)
 file(GLOB ODIL_PERCEPTION_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test/*_test.cc)
 if(ODIL_PERCEPTION_TESTS AND ODIL_BUILD_TESTS)
   odil_test(perception_test SOURCES ${ODIL_PERCEPTION_TESTS} DEPS odil::perception)

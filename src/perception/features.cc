@@ -8,6 +8,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "odil/config/user_path.h"
 #include "odil/perception/xfeat.h"
 #include "odil/perception/xfeat_pipeline.h"
 
@@ -78,9 +79,12 @@ void FeatureOptions::Validate() const {
           std::string(kXFeatBackboneFile) + " (the user's weights; none are shipped)");
     }
     const std::filesystem::path file = std::filesystem::path(weights_dir) / kXFeatBackboneFile;
-    if (!std::filesystem::is_regular_file(file)) {
-      throw std::invalid_argument("FeatureOptions.weights_dir: " + file.string() +
-                                  " not found (type \"xfeat\")");
+    // The non-throwing check: a name too long for the system is an answer, not an exception.
+    const std::string problem = config::RegularFileProblem(file);
+    if (!problem.empty()) {
+      throw std::invalid_argument(
+          "FeatureOptions.weights_dir: " + config::ShownText(file.string()) + " " + problem +
+          " (type \"xfeat\")");
     }
   }
   if (!(xfeat_input_scale > 0.0 && xfeat_input_scale <= 4.0)) {

@@ -8,6 +8,7 @@
 #include <stdexcept>
 #include <unsupported/Eigen/SpecialFunctions>
 
+#include "odil/config/user_path.h"
 #include "odil/geometry/check.h"
 #include "odil/perception/onnx_weights.h"
 
@@ -128,9 +129,10 @@ LighterGlueMatcher::LighterGlueMatcher(const std::string& weights_dir,
     : options_(options) {
   options_.Validate();
   const std::string path = (std::filesystem::path(weights_dir) / kLighterGlueFile).string();
-  if (!std::filesystem::is_regular_file(path)) {
-    throw std::invalid_argument(path + ": LighterGlue weights not found (download " +
-                                std::string(kLighterGlueFile) +
+  if (!config::RegularFileProblem(path).empty()) {
+    throw std::invalid_argument(config::ShownText(path) +
+                                ": LighterGlue weights: " + config::RegularFileProblem(path) +
+                                " (download " + std::string(kLighterGlueFile) +
                                 " separately and pass its directory as the weights directory)");
   }
   const onnx::Model model = onnx::LoadModel(path);

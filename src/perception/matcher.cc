@@ -8,6 +8,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "odil/config/user_path.h"
 #include "odil/perception/lighterglue.h"
 #include "odil/perception/xfeat_pipeline.h"
 
@@ -166,9 +167,12 @@ void MatcherOptions::Validate() const {
           std::string(kLighterGlueFile) + " (the user's weights; none are shipped)");
     }
     const std::filesystem::path file = std::filesystem::path(weights_dir) / kLighterGlueFile;
-    if (!std::filesystem::is_regular_file(file)) {
-      throw std::invalid_argument("MatcherOptions.weights_dir: " + file.string() +
-                                  " not found (type \"lighterglue\")");
+    // The non-throwing check: a name too long for the system is an answer, not an exception.
+    const std::string problem = config::RegularFileProblem(file);
+    if (!problem.empty()) {
+      throw std::invalid_argument(
+          "MatcherOptions.weights_dir: " + config::ShownText(file.string()) + " " + problem +
+          " (type \"lighterglue\")");
     }
   }
   if (!(lighterglue_min_score >= 0.0 && lighterglue_min_score < 1.0)) {

@@ -1,6 +1,8 @@
 #include "odil/perception/onnx_weights.h"
 
+#include <cmath>
 #include <cstring>
+#include <limits>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -138,6 +140,17 @@ std::string String(const Field& field, const Reader& reader) {
   return std::string(field.bytes);
 }
 
+// A double weight as the float the network computes with. One beyond float's range would
+// become infinity (and the conversion is undefined behaviour), so the file is refused instead.
+float DoubleToFloat(double value, const std::string& source, const std::string& tensor_name) {
+  constexpr double kMaxFloat = static_cast<double>(std::numeric_limits<float>::max());
+  if (std::isfinite(value) && std::abs(value) > kMaxFloat) {
+    throw std::invalid_argument(source + ": tensor '" + tensor_name + "' holds the double " +
+                                std::to_string(value) + ", beyond the float range");
+  }
+  return static_cast<float>(value);
+}
+
 Tensor ParseTensor(std::string_view bytes, const std::string& source) {
   Reader reader(bytes, source, "TensorProto");
   Tensor tensor;
@@ -199,10 +212,19 @@ Tensor ParseTensor(std::string_view bytes, const std::string& source) {
         break;  // segment, string_data, doc_string, ...: not needed.
     }
   }
+  // The product of the dims, checked as it grows: dims such as [2^40, 2^40] overflowed int64
+  // (undefined behaviour; found by fuzz_onnx_weights). A tensor inside a protobuf file holds at
+  // most 2 GB, so more than 2^31 elements is a corrupt header whatever the type.
+  constexpr std::int64_t kMaxElements = std::int64_t{1} << 31;
+  std::int64_t product = 1;
   for (const std::int64_t d : tensor.dims) {
     if (d < 0) reader.Fail("tensor '" + tensor.name + "' has a negative dimension");
+    if (d != 0 && product > kMaxElements / d) {
+      reader.Fail("tensor '" + tensor.name + "' has dims whose product exceeds 2^31 elements");
+    }
+    product *= d;
   }
-  const std::int64_t n = tensor.numel();
+  const std::int64_t n = product;
   auto check_count = [&](std::size_t count) {
     if (static_cast<std::int64_t>(count) != n) {
       throw std::invalid_argument(source + ": tensor '" + tensor.name + "' holds " +
@@ -239,7 +261,7 @@ Tensor ParseTensor(std::string_view bytes, const std::string& source) {
           case kDouble: {
             double v;
             std::memcpy(&v, p, 8);
-            tensor.floats.push_back(static_cast<float>(v));
+            tensor.floats.push_back(DoubleToFloat(v, source, tensor.name));
             break;
           }
           case kInt32: {
@@ -258,7 +280,7 @@ Tensor ParseTensor(std::string_view bytes, const std::string& source) {
       }
     }
   } else {
-    for (const double d : doubles) tensor.floats.push_back(static_cast<float>(d));
+    for (const double d : doubles) tensor.floats.push_back(DoubleToFloat(d, source, tensor.name));
     if (tensor.data_type == kFloat || tensor.data_type == kDouble)
       check_count(tensor.floats.size());
     if (tensor.data_type == kInt32 || tensor.data_type == kInt64) check_count(tensor.ints.size());

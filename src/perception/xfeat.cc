@@ -9,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
+#include "odil/config/user_path.h"
 #include "odil/geometry/check.h"
 #include "odil/perception/onnx_weights.h"
 
@@ -214,9 +215,10 @@ XFeatExtractor::XFeatExtractor(const std::string& weights_dir, const XFeatOption
     : options_(options), net_(std::make_unique<Net>()) {
   options_.Validate();
   const std::string path = (std::filesystem::path(weights_dir) / kXFeatBackboneFile).string();
-  if (!std::filesystem::is_regular_file(path)) {
-    throw std::invalid_argument(path + ": XFeat backbone weights not found (download " +
-                                std::string(kXFeatBackboneFile) +
+  if (!config::RegularFileProblem(path).empty()) {
+    throw std::invalid_argument(config::ShownText(path) +
+                                ": XFeat backbone weights: " + config::RegularFileProblem(path) +
+                                " (download " + std::string(kXFeatBackboneFile) +
                                 " separately and pass its directory as the weights directory)");
   }
   // Our own parser first: a clear message for a wrong or corrupt file, and a check that this is

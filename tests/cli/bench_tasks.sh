@@ -62,6 +62,16 @@ assert len(crashed) == 1 and crashed[0]['method'] == 'robotap' and 'signal 11' i
 PY
 rm -r "$CRASHED" && cp -r "$WORK/crashed.bak" "$CRASHED"
 
+# A complete result.json with a field of the wrong type: the resume refuses it, naming the file
+# and the key (nlohmann's type_error once escaped with neither, and the tables were lost).
+python3 - "$CRASHED/result.json" <<'PY'
+import json, sys
+r = json.load(open(sys.argv[1])); r['servo'] = 3; json.dump(r, open(sys.argv[1], 'w'))
+PY
+expect_fail "$CRASHED/result.json: servo: expected an object, got 3" \
+  "$ODIL" bench tasks --quick --trials 1 --tasks lift_rack --out "$OUT" --quiet
+rm -r "$CRASHED" && cp -r "$WORK/crashed.bak" "$CRASHED"
+
 # A resume with another config is a different benchmark, and the message names the key.
 printf 'servo:\n  timeout_s: 30\n' > "$WORK/other.yaml"
 expect_fail "config servo.timeout_s was 60, now 30" \
@@ -87,12 +97,32 @@ shard = json.load(open(sys.argv[2]))
 assert [t['seed'] for t in shard['trials']] == [1], shard['trials']
 PY
 
+# A shard folder with a bad result or a bad bench.json: the merge names the file and the key.
+cp -r "$WORK/s1" "$WORK/s1bad"
+BAD_RESULT="$WORK/s1bad/trials/lift_rack/4dof/fgr_icp/seed_1/result.json"
+python3 - "$BAD_RESULT" <<'PY'
+import json, sys
+r = json.load(open(sys.argv[1])); r['success'] = 'yes'; json.dump(r, open(sys.argv[1], 'w'))
+PY
+expect_fail "$BAD_RESULT: success: expected true or false, got \"yes\"" \
+  "$ODIL" bench tasks-merge --out "$WORK/m3" "$WORK/s1bad" "$WORK/s2"
+python3 - "$WORK/s1bad/bench.json" <<'PY'
+import json, sys
+m = json.load(open(sys.argv[1])); m['trials'] = 1000000000; json.dump(m, open(sys.argv[1], 'w'))
+PY
+expect_fail "$WORK/s1bad/bench.json: trials: expected an integer from 1 to 100000, got 1000000000" \
+  "$ODIL" bench tasks-merge --out "$WORK/m3" "$WORK/s1bad" "$WORK/s2"
+[ ! -e "$WORK/m3" ] || fail "a refused merge left an output folder"
+
 # Bad inputs: one line naming the problem, nothing overwritten.
 mkdir -p "$WORK/mine"; echo precious > "$WORK/mine/data.txt"
 expect_fail "not an \`odil bench tasks\` folder" "$ODIL" bench tasks --quick --out "$WORK/mine" --quiet
 [ "$(cat "$WORK/mine/data.txt")" == precious ] || fail "a user's file was touched"
 expect_fail "different benchmark" "$ODIL" bench tasks --trials 3 --tasks lift_rack --out "$OUT" --quiet
 expect_fail "--shard 3/2" "$ODIL" bench tasks --shard 3/2 --out "$WORK/x" --quiet
+expect_fail "--methods: odil given twice" "$ODIL" bench tasks --methods odil,odil --out "$WORK/x" --quiet
+expect_fail "a benchmark has at most 1000000" \
+  "$ODIL" bench tasks --trials 100000 --methods odil,fgr_icp,dinobot,robotap --out "$WORK/x" --quiet
 expect_fail "unknown task" "$ODIL" bench tasks --tasks no_such_task --out "$WORK/y" --quiet
 expect_fail "different benchmark" "$ODIL" bench tasks-merge --out "$WORK/m2" "$WORK/s1" "$OUT"
 echo ok

@@ -89,6 +89,18 @@ rec['outcome']['X_RBt'] = {'xyz': [0, 0], 'quat_xyzw': [0, 0, 0, 1]}
 json.dump(rec, open(sys.argv[1], 'w'))
 PY
 expect_fail "outcome.X_RBt.xyz: expected 3 finite numbers" "$ODIL" playback --recording "$BAD" --quiet
+# source.task is only printed (no --quiet): another type than a string is shown as "?", where it
+# used to end the playback with nlohmann's "type_error.302: type must be string, but is number".
+rm -rf "$BAD"; cp -r "$REC" "$BAD"
+python3 - "$BAD/recording.json" <<'PY'
+import json, sys
+rec = json.load(open(sys.argv[1]))
+rec['source']['task'] = 5
+json.dump(rec, open(sys.argv[1], 'w'))
+PY
+"$ODIL" playback --recording "$BAD" > "$WORK/task.log" 2>&1 ||
+  fail "a recording whose source.task is a number did not play back: $(cat "$WORK/task.log")"
+grep -q "periods of .* (?, " "$WORK/task.log" || fail "no '?' task in: $(cat "$WORK/task.log")"
 expect_fail "does not exist" "$ODIL" playback --recording "$REC" --demo "$WORK/nodemo" --quiet
 before=$(ls -l "$OUT" | md5sum)
 expect_fail "not empty" "$ODIL" playback --recording "$REC" --out "$OUT" --quiet

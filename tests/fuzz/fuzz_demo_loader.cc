@@ -31,8 +31,6 @@
 // `ODIL_FUZZ_VERBOSE=1 build-fuzz/tests/fuzz/fuzz_demo_loader
 // tests/fuzz/corpus/fuzz_demo_loader/*`.
 
-#include <unistd.h>
-
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -44,6 +42,7 @@
 #include <string>
 #include <typeinfo>
 
+#include "fuzz_support.h"
 #include "odil/camera/rgbd_frame.h"
 #include "odil/config/yaml_node.h"
 #include "odil/demo/demonstration.h"
@@ -53,7 +52,7 @@ namespace {
 namespace fs = std::filesystem;
 using odil::demo::Demonstration;
 
-constexpr char kMarker[] = "#@file ";
+constexpr char kTarget[] = "fuzz_demo_loader";
 constexpr int kWidthPx = 8;
 constexpr int kHeightPx = 6;
 
@@ -75,23 +74,12 @@ std::string ReadBytes(const fs::path& path) {
 }
 
 void WriteBytes(const fs::path& path, const std::string& bytes) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-  if (!out) {
-    std::fprintf(stderr, "fuzz_demo_loader: cannot write %s\n", path.c_str());
-    std::abort();
-  }
+  odil::fuzz::WriteBytes(kTarget, path, bytes);
 }
 
-bool Verbose() {
-  static const bool verbose = std::getenv("ODIL_FUZZ_VERBOSE") != nullptr;
-  return verbose;
-}
+using odil::fuzz::Verbose;
 
-[[noreturn]] void Finding(const std::string& what) {
-  std::fprintf(stderr, "fuzz_demo_loader: %s\n", what.c_str());
-  std::abort();
-}
+[[noreturn]] void Finding(const std::string& what) { odil::fuzz::Finding(kTarget, what); }
 
 // A valid act-act demo with tiny images: the companions of every input.
 Demonstration CompanionDemo() {
@@ -128,18 +116,9 @@ Demonstration CompanionDemo() {
   return demo;
 }
 
-void RemoveTempFolder() {
-  if (g_state == nullptr) return;
-  std::error_code ec;
-  fs::remove_all(g_state->root, ec);
-}
-
 void Setup() {
   g_state = new State;
-  std::string pattern = (fs::temp_directory_path() / "odil_fuzz_demo_XXXXXX").string();
-  if (mkdtemp(pattern.data()) == nullptr) Finding("mkdtemp failed for " + pattern);
-  g_state->root = pattern;
-  std::atexit(RemoveTempFolder);
+  g_state->root = odil::fuzz::TempFolder(kTarget);
   const fs::path companion_dir = g_state->root / "companions";
   odil::demo::SaveDemonstration(CompanionDemo(), companion_dir, false);
   for (const char* name :
@@ -150,29 +129,6 @@ void Setup() {
   g_state->demo_dir = g_state->root / "demo";
   g_state->resave_dir = g_state->root / "resaved";
   fs::create_directories(g_state->demo_dir);
-}
-
-// Splits the input into demo.yaml and the sections (see the comment at the top).
-std::string Split(const std::string& input, std::map<std::string, std::string>* sections) {
-  auto next_marker = [&](size_t from) {
-    for (size_t at = input.find(kMarker, from); at != std::string::npos;
-         at = input.find(kMarker, at + 1)) {
-      if (at == 0 || input[at - 1] == '\n') return at;
-    }
-    return std::string::npos;
-  };
-  size_t at = next_marker(0);
-  const std::string yaml = input.substr(0, at);
-  while (at != std::string::npos) {
-    const size_t name_begin = at + sizeof(kMarker) - 1;
-    const size_t line_end = input.find('\n', name_begin);
-    const std::string name = input.substr(name_begin, line_end - name_begin);
-    const size_t content_begin = line_end == std::string::npos ? input.size() : line_end + 1;
-    at = next_marker(content_begin);
-    (*sections)[name] = input.substr(
-        content_begin, at == std::string::npos ? std::string::npos : at - content_begin);
-  }
-  return yaml;
 }
 
 void CheckSavesAndReloads(const Demonstration& demo) {
@@ -202,7 +158,8 @@ void CheckSavesAndReloads(const Demonstration& demo) {
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   if (g_state == nullptr) Setup();
   std::map<std::string, std::string> sections;
-  const std::string yaml = Split(std::string(reinterpret_cast<const char*>(data), size), &sections);
+  const std::string yaml =
+      odil::fuzz::SplitSections(std::string(reinterpret_cast<const char*>(data), size), &sections);
   for (const auto& [name, bytes] : g_state->companions) {
     const auto section = sections.find(name);
     const std::string& wanted = section == sections.end() ? bytes : section->second;

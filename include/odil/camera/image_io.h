@@ -3,13 +3,27 @@
 // because it is lossless: a JPEG'd depth image or mask would be silently corrupted.
 //
 // Every function throws std::runtime_error whose message names the function, the path and what
-// is wrong (missing file, undecodable file, wrong pixel type, out-of-range depth, unwritable
-// path). Writers require a ".png" extension (any case), since OpenCV picks the encoder from it.
+// is wrong (missing file, a file that is not a PNG, undecodable file, a declared size beyond the
+// limit below, wrong pixel type, out-of-range depth, unwritable path). Writers require a ".png"
+// extension (any case), since OpenCV picks the encoder from it.
 
+#include <cstdint>
 #include <opencv2/core.hpp>
 #include <string>
 
 namespace odil::camera {
+
+/// The largest image the readers decode: 16384 pixels per side and 2^26 (67 million) pixels in
+/// all, e.g. 8192 x 8192; far above any RGB-D camera (a 4K colour image has 8.3 million), and
+/// the decoded 8-bit RGB is at most 200 MB. A larger declared size is refused from the file's
+/// header, before any memory is allocated for the pixels.
+constexpr std::uint32_t kMaxPngSide = 16384;
+constexpr std::uint64_t kMaxPngPixels = std::uint64_t{1} << 26;
+
+/// The width and height a PNG file declares in its header, without decoding the pixels. Throws
+/// as the readers do for a missing file, a file that is not a PNG (any other format, even one
+/// OpenCV could decode) and a size beyond kMaxPngSide / kMaxPngPixels.
+cv::Size ReadPngSize(const std::string& path);
 
 /// Writes a CV_8UC3 image held in RGB order (odil's convention) as an 8-bit colour PNG. OpenCV's
 /// encoder expects BGR, so the channels are swapped on the way out: the file is a normal RGB PNG.

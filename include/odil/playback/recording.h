@@ -23,6 +23,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include <cstddef>
+#include <cstdint>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -35,6 +37,29 @@ namespace odil::playback {
 
 /// Incremented whenever the layout changes; the loader refuses other versions.
 constexpr int kRecordingFormatVersion = 1;
+
+// What LoadRecording and LoadFrame accept at most. A recording is a user's file (possibly
+// damaged, hand-edited or foreign), so every size it declares is bounded before anything of
+// that size is allocated; each limit is far above what a real run records.
+/// recording.json's size. A servo period takes about 1.5 KB (two joint commands, the joint
+/// state and two frame references), so this holds ~170,000 periods, 4.7 h at 10 Hz.
+constexpr std::uintmax_t kMaxManifestBytes = std::uintmax_t{256} << 20;
+/// Nesting of arrays and objects in recording.json (ours is 5 deep; `source` and `outcome` are
+/// the caller's and shallow). Copying or printing a JSON value recurses once per level, so an
+/// input of 100,000 '[' would overflow the stack after it parsed.
+constexpr int kMaxManifestNesting = 64;
+constexpr std::size_t kMaxCameras = 16;
+/// 10^6 periods: 28 h at 10 Hz.
+constexpr std::size_t kMaxPeriods = 1000000;
+/// Joint commands, gripper commands and frames per period, each (the runner sends at most one
+/// joint command per arm and grabs one frame per camera).
+constexpr std::size_t kMaxPerPeriod = 64;
+/// A camera's image: at most 8192 px per side and 2^25 (33.5 million) px in all (8K UHD,
+/// 7680 x 4320, fits), so a frame takes at most 235 MB (8-bit RGB + float depth).
+constexpr int kMaxImageSidePx = 8192;
+constexpr std::int64_t kMaxImagePixels = std::int64_t{1} << 25;
+/// A file name in the manifest (relative to the folder).
+constexpr std::size_t kMaxFileNameLength = 1024;
 
 /// What the controller was told about a camera (never the true extrinsics).
 struct CameraInfo {
@@ -151,12 +176,22 @@ class RecordingCamera : public robot::RgbdCamera {
 };
 
 /// Loads and validates a recording's manifest (frames are read on demand by LoadFrame). Throws
-/// config::ConfigError naming the file and field that is missing or wrong; a folder without
-/// recording.json is reported as an interrupted or unfinished recording.
+/// config::ConfigError naming the file and field that is missing or wrong ("recording.json:
+/// periods[3].joint_state.left.q_rad: expected 7 numbers, got 6"), and never another exception
+/// for anything in the folder: a folder without recording.json is reported as an interrupted or
+/// unfinished recording; a manifest beyond the limits above (size, nesting, cameras, periods,
+/// items per period, image size) is refused before it is read further; every number must be
+/// finite and every integer fit its field; every frame must name an existing camera and two
+/// regular files inside the folder (relative, no '..', no control characters).
 Recording LoadRecording(const std::filesystem::path& dir);
 
 /// Reads one recorded frame; throws config::ConfigError naming the file if it is missing,
-/// unreadable or does not match the camera's intrinsics.
+/// unreadable, not what the recorder writes (RGB: an 8-bit colour PNG; depth: a 32-bit float,
+/// single-channel, untiled TIFF) or of another size than the camera's intrinsics (both sizes
+/// are checked from the files' headers before the pixels are decoded), or if a depth pixel is
+/// NaN, infinite or negative (invalid depth is 0). `ref` must come from `recording` (as loaded
+/// by LoadRecording, which checked its camera index): another camera index is a programmer's
+/// error and aborts.
 camera::RgbdFrame LoadFrame(const std::filesystem::path& dir, const Recording& recording,
                             const FrameRef& ref);
 

@@ -4,6 +4,8 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <cstdint>
+#include <cstdio>
 #include <filesystem>
 #include <limits>
 #include <opencv2/imgcodecs.hpp>
@@ -138,8 +140,67 @@ TEST_F(ImageIo, MissingOrUndecodableFilesNameThePath) {
     std::fputs("not a png", f);
     std::fclose(f);
   }
-  ExpectError([&] { ReadRgbPng(garbage); }, {garbage, "decoded"});
+  ExpectError([&] { ReadRgbPng(garbage); }, {garbage, "not a PNG file"});
   ExpectError([&] { ReadRgbPng(dir_.string()); }, {dir_.string(), "not a regular file"});
+}
+
+// Writes `bytes` to `path` as they are.
+void WriteBytes(const std::string& path, const std::string& bytes) {
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  ASSERT_NE(f, nullptr) << path;
+  std::fwrite(bytes.data(), 1, bytes.size(), f);
+  std::fclose(f);
+}
+
+// A PNG signature and an IHDR chunk declaring width x height (8-bit RGB), and nothing else.
+std::string PngHeader(std::uint32_t width, std::uint32_t height) {
+  std::string bytes = "\x89PNG\r\n\x1a\n";
+  auto put32 = [&](std::uint32_t v) {
+    for (int shift = 24; shift >= 0; shift -= 8)
+      bytes.push_back(static_cast<char>((v >> shift) & 0xff));
+  };
+  put32(13);
+  bytes += "IHDR";
+  put32(width);
+  put32(height);
+  bytes += std::string("\x08\x02\x00\x00\x00", 5);
+  put32(0);  // CRC (wrong; the size check comes first)
+  return bytes;
+}
+
+TEST_F(ImageIo, OtherFormatsAreRefusedEvenIfOpenCvDecodesThem) {
+  const cv::Mat rgb(4, 6, CV_8UC3, cv::Scalar(10, 20, 30));
+  const std::string jpeg = Path("photo.jpg"), named_png = Path("photo.png");
+  ASSERT_TRUE(cv::imwrite(jpeg, rgb));
+  ASSERT_FALSE(cv::imread(jpeg).empty());  // OpenCV would have decoded it.
+  fs::copy_file(jpeg, named_png);
+  ExpectError([&] { ReadRgbPng(named_png); }, {"ReadRgbPng", named_png, "not a PNG file"});
+  ExpectError([&] { ReadPngSize(named_png); }, {"ReadPngSize", named_png, "not a PNG file"});
+}
+
+TEST_F(ImageIo, AHugeDeclaredSizeIsRefusedBeforeDecoding) {
+  const std::string huge = Path("huge.png");
+  WriteBytes(huge, PngHeader(100000, 100000));
+  ExpectError([&] { ReadRgbPng(huge); }, {huge, "declares 100000x100000 pixels", "16384 per side"});
+  ExpectError([&] { ReadMaskPng(huge); }, {huge, "declares 100000x100000"});
+  // Within each side's limit but over the total: 16384 x 8192 = 2^27 pixels.
+  WriteBytes(huge, PngHeader(16384, 8192));
+  ExpectError([&] { ReadDepthPng(huge); }, {huge, "declares 16384x8192", "67108864 in all"});
+  WriteBytes(huge, PngHeader(0, 5));
+  ExpectError([&] { ReadPngSize(huge); }, {huge, "declares 0x5"});
+  // A header alone at an allowed size is read as such, and then fails to decode.
+  WriteBytes(huge, PngHeader(640, 480));
+  EXPECT_EQ(ReadPngSize(huge), cv::Size(640, 480));
+  ExpectError([&] { ReadRgbPng(huge); }, {huge, "decoded"});
+  WriteBytes(huge, PngHeader(640, 480).substr(0, 20));
+  ExpectError([&] { ReadPngSize(huge); }, {huge, "no PNG header chunk"});
+}
+
+TEST_F(ImageIo, PngSizeIsReadFromTheHeader) {
+  WriteRgbPng(Path("rgb.png"), cv::Mat(7, 9, CV_8UC3, cv::Scalar(1, 2, 3)));
+  EXPECT_EQ(ReadPngSize(Path("rgb.png")), cv::Size(9, 7));
+  WriteDepthPng(Path("depth.png"), cv::Mat(3, 2, CV_32FC1, 1.0f));
+  EXPECT_EQ(ReadPngSize(Path("depth.png")), cv::Size(2, 3));
 }
 
 TEST_F(ImageIo, UnwritablePathsNameThePath) {

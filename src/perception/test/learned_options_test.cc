@@ -65,7 +65,12 @@ TEST(LearnedFeatureOptions, XFeatNeedsWeightsDir) {
   o.weights_dir = EmptyDir();
   ExpectInvalid([&] { o.Validate(); },
                 {"FeatureOptions.weights_dir",
-                 (fs::path(o.weights_dir) / kXFeatBackboneFile).string(), "not found"});
+                 (fs::path(o.weights_dir) / kXFeatBackboneFile).string(), "does not exist"});
+  // A name too long for the system is a message naming the field, not a filesystem_error.
+  o.weights_dir = std::string(900, 'w');
+  ExpectInvalid([&] { o.Validate(); },
+                {"FeatureOptions.weights_dir", "(928 characters)", "cannot be inspected"});
+  o.weights_dir = EmptyDir();
   // The factory reports the same, before touching any file.
   ExpectInvalid([&] { (void)MakeFeatureExtractor(o); }, {"FeatureOptions.weights_dir"});
   // A classical type ignores weights_dir, even a bad one.
@@ -117,7 +122,11 @@ TEST(LearnedMatcherOptions, LighterGlueNeedsWeightsDir) {
   o.weights_dir = EmptyDir();
   ExpectInvalid([&] { o.Validate(); },
                 {"MatcherOptions.weights_dir",
-                 (fs::path(o.weights_dir) / kLighterGlueFile).string(), "not found"});
+                 (fs::path(o.weights_dir) / kLighterGlueFile).string(), "does not exist"});
+  o.weights_dir = std::string(900, 'w');
+  ExpectInvalid([&] { o.Validate(); },
+                {"MatcherOptions.weights_dir", "characters)", "cannot be inspected"});
+  o.weights_dir = EmptyDir();
   ExpectInvalid([&] { (void)MakeMatcher(o); }, {"MatcherOptions.weights_dir"});
 }
 

@@ -144,6 +144,48 @@ TEST(OnnxWeights, RejectsMalformedBytes) {
   }
 }
 
+// Found by fuzz_onnx_weights: dims whose product overflows int64 (undefined behaviour, caught
+// by UBSan), and a double weight beyond float's range (it became infinity). Both are corrupt
+// files, refused naming the tensor.
+TEST(OnnxWeights, RefusesOverflowingDimsAndDoublesBeyondFloat) {
+  auto model_with = [](const std::string& tensor) {
+    return BytesField(7, BytesField(1, BytesField(4, "Relu")) + BytesField(5, tensor));
+  };
+  auto message = [](const std::string& bytes) -> std::string {
+    try {
+      (void)ParseModel(bytes, "bad.onnx");
+    } catch (const std::invalid_argument& e) {
+      return e.what();
+    }
+    return "accepted";
+  };
+  const std::uint64_t two_to_40 = std::uint64_t{1} << 40;
+  const std::string huge = BytesField(8, "w") + VarintField(1, two_to_40) +
+                           VarintField(1, two_to_40) + VarintField(2, 1) +
+                           BytesField(9, RawBytes(std::vector<float>{1}));
+  EXPECT_NE(message(model_with(huge)).find("tensor 'w' has dims whose product exceeds 2^31"),
+            std::string::npos)
+      << message(model_with(huge));
+  // 2^31 elements exactly is allowed by the dims check (and then fails the count check).
+  const std::string at_limit = BytesField(8, "w") + VarintField(1, std::uint64_t{1} << 31) +
+                               VarintField(2, 1) + BytesField(9, RawBytes(std::vector<float>{1}));
+  EXPECT_NE(message(model_with(at_limit)).find("holds 1 values but its dims give 2147483648"),
+            std::string::npos)
+      << message(model_with(at_limit));
+  for (const bool raw : {true, false}) {
+    const std::string doubles = RawBytes(std::vector<double>{1.5, 1e300});
+    const std::string tensor = BytesField(8, "d") + VarintField(1, 2) + VarintField(2, 11) +
+                               (raw ? BytesField(9, doubles) : BytesField(10, doubles));
+    EXPECT_NE(message(model_with(tensor)).find("tensor 'd' holds the double 1"), std::string::npos)
+        << message(model_with(tensor));
+    EXPECT_NE(message(model_with(tensor)).find("beyond the float range"), std::string::npos);
+  }
+  // Within range, a double tensor still loads as floats.
+  const std::string fine = BytesField(8, "d") + VarintField(1, 2) + VarintField(2, 11) +
+                           BytesField(10, RawBytes(std::vector<double>{1.5, -3e38}));
+  EXPECT_EQ(message(model_with(fine)), "accepted");
+}
+
 TEST(OnnxWeights, LoadModelNamesMissingFile) {
   const std::string path = (std::filesystem::temp_directory_path() / "odil_no_such.onnx").string();
   try {

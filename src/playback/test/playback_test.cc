@@ -5,8 +5,11 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include <unistd.h>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <limits>
 #include <random>
 #include <sstream>
 
@@ -327,6 +330,126 @@ TEST_F(PlaybackTest, CorruptManifestsGetErrorsNamingTheField) {
   cv::imwrite((dir_ / "rec" / recording.periods[0].frames[1].depth_file).string(), small);
   EXPECT_THROW(LoadFrame(dir_ / "rec", recording, recording.periods[0].frames[1]),
                config::ConfigError);
+}
+
+TEST_F(PlaybackTest, OutOfRangeValuesAndNamesAreRefusedNamingTheField) {
+  Record();
+  const nlohmann::json good = nlohmann::json::parse(ReadManifest());
+  struct Case {
+    std::function<void(nlohmann::json&)> edit;
+    std::string expect;
+  };
+  const std::vector<Case> cases = {
+      // Above 2^63 - 1 nlohmann stores an unsigned integer, which used to wrap to -1.
+      {[](nlohmann::json& j) { j["periods"][0]["frames"][1]["camera"] = ~std::uint64_t{0}; },
+       "periods[0].frames[1].camera: integer out of range"},
+      {[](nlohmann::json& j) { j["cameras"][0]["intrinsics"]["width"] = ~std::uint64_t{0}; },
+       "cameras[0].intrinsics.width: integer out of range"},
+      {[](nlohmann::json& j) {
+         j["cameras"][0]["intrinsics"] = {{"width", 100000}, {"height", 100000}, {"fx", 1e5},
+                                          {"fy", 1e5},       {"cx", 5e4},        {"cy", 5e4}};
+       },
+       "cameras[0].intrinsics: 100000 x 100000 px is larger than a recording may have"},
+      {[](nlohmann::json& j) { j["periods"][0]["joint_state"]["left"]["q_rad"].erase(6); },
+       "periods[0].joint_state.left.q_rad: expected 7 numbers, got 6"},
+      // A NUL would make every system call see "frames/x.png" while the manifest says more.
+      {[](nlohmann::json& j) {
+         j["periods"][0]["frames"][0]["rgb"] =
+             j["periods"][0]["frames"][0]["rgb"].get<std::string>() + std::string(1, '\0') + "x";
+       },
+       "periods[0].frames[0].rgb: file name 'frames/global_00000_0.png\\x00x' contains a "
+       "control character"},
+      {[](nlohmann::json& j) { j["periods"][0]["frames"][0]["rgb"] = std::string(900, 'x'); },
+       "cannot be inspected: File name too long"},
+      {[](nlohmann::json& j) { j["periods"][0]["frames"][0]["depth"] = "frames"; },
+       "periods[0].frames[0].depth: file '"},
+      {[](nlohmann::json& j) { j["source"] = "fake"; }, "source: expected an object"},
+      {[](nlohmann::json& j) {
+         nlohmann::json deep = nlohmann::json::array();
+         for (int i = 0; i < 100; ++i) deep = nlohmann::json::array({deep});
+         j["outcome"]["deep"] = deep;
+       },
+       "(top level): lists and objects nested more than 64 deep"},
+      {[](nlohmann::json& j) {
+         for (std::size_t i = 0; i <= kMaxPerPeriod; ++i) {
+           j["periods"][1]["frames"].push_back(j["periods"][1]["frames"][0]);
+         }
+       },
+       "periods[1].frames: 66 entries, more than the 64 a recording may have"},
+  };
+  for (const Case& c : cases) {
+    nlohmann::json bad = good;
+    c.edit(bad);
+    WriteManifest(bad.dump());
+    const std::string error = LoadError();
+    EXPECT_NE(error.find(c.expect), std::string::npos)
+        << "expected: " << c.expect << "\ngot: " << error;
+    EXPECT_NE(error.find("recording.json: "), std::string::npos) << error;
+  }
+}
+
+TEST_F(PlaybackTest, DepthFilesAreCheckedBeforeAndAfterDecoding) {
+  Record();
+  const Recording recording = LoadRecording(dir_ / "rec");
+  const FrameRef& ref = recording.periods[0].frames[1];
+  const fs::path depth = dir_ / "rec" / ref.depth_file;
+  auto error = [&] {
+    try {
+      LoadFrame(dir_ / "rec", recording, ref);
+    } catch (const config::ConfigError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  ASSERT_EQ(error(), "");
+  cv::Mat depth_m = cv::imread(depth.string(), cv::IMREAD_UNCHANGED);
+  ASSERT_EQ(depth_m.type(), CV_32FC1);
+  // A TIFF header declaring 100000 x 100000 px made OpenCV throw cv::Exception (above its 2^30
+  // pixel limit), 30000 x 30000 px allocate 3.6 GB: both are now refused from the header.
+  std::string tiff;
+  {
+    std::ifstream in(depth, std::ios::binary);
+    std::stringstream bytes;
+    bytes << in.rdbuf();
+    tiff = bytes.str();
+  }
+  ASSERT_EQ(tiff.compare(0, 4, "II*\0", 4), 0);
+  std::string huge = tiff;
+  std::uint32_t ifd = 0;
+  std::memcpy(&ifd, huge.data() + 4, 4);  // Little-endian, as is this machine.
+  std::uint16_t entries = 0;
+  std::memcpy(&entries, huge.data() + ifd, 2);
+  for (std::uint16_t i = 0; i < entries; ++i) {
+    char* e = huge.data() + ifd + 2 + 12 * i;
+    std::uint16_t tag = 0;
+    std::memcpy(&tag, e, 2);
+    if (tag != 256 && tag != 257) continue;
+    const std::uint16_t type = 4;  // LONG
+    const std::uint32_t count = 1, value = 100000;
+    std::memcpy(e + 2, &type, 2);
+    std::memcpy(e + 4, &count, 4);
+    std::memcpy(e + 8, &value, 4);
+  }
+  std::ofstream(depth, std::ios::binary | std::ios::trunc) << huge;
+  EXPECT_NE(error().find("_depth.tiff: 100000 x 100000 px, the camera's images are 32 x 24"),
+            std::string::npos)
+      << error();
+  // Another format OpenCV decodes to float (PFM) is not a recording's depth.
+  fs::remove(depth);
+  cv::imwrite((depth.string() + ".pfm"), depth_m);
+  fs::rename(depth.string() + ".pfm", depth);
+  EXPECT_NE(error().find("not a TIFF file"), std::string::npos) << error();
+  // Values: an infinite depth would abort perception (camera::Lift), NaN or negative ones be
+  // skipped as if invalid.
+  for (const float bad :
+       {std::numeric_limits<float>::infinity(), std::numeric_limits<float>::quiet_NaN(), -0.25f}) {
+    cv::Mat edited = depth_m.clone();
+    edited.at<float>(2, 3) = bad;
+    ASSERT_TRUE(cv::imwrite(depth.string(), edited));
+    EXPECT_NE(error().find("at pixel (u=3, v=2): expected finite metres >= 0 (0 = invalid)"),
+              std::string::npos)
+        << error();
+  }
 }
 
 }  // namespace

@@ -25,8 +25,10 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <memory>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <stdexcept>
@@ -34,12 +36,15 @@
 #include <thread>
 #include <vector>
 
+#include "bench_folder.h"
 #include "bench_report.h"
 #include "cli_checks.h"
 #include "cli_lists.h"
 #include "commands.h"
 #include "odil/config/output_dir.h"
+#include "odil/config/yaml_node.h"
 #include "odil/demo/demonstration.h"
+#include "odil/geometry/check.h"
 #include "odil/report/html_report.h"
 #include "odil/tasks/demonstrator.h"
 #include "odil/tasks/task_spec.h"
@@ -56,9 +61,6 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 using Clock = std::chrono::steady_clock;
-
-constexpr const char* kManifestFormat = "odil.bench.tasks";
-constexpr int kManifestVersion = 1;
 
 struct BenchTasksArgs {
   bool quick = false;
@@ -78,179 +80,40 @@ struct BenchTasksArgs {
   std::string trial;  // Hidden: run this one trial (a child process of the scheduler).
 };
 
-/// What the folder holds; a resumed run must ask for the same thing.
-struct Manifest {
-  std::vector<std::pair<std::string, std::string>> tasks;  // name, source (name or path).
-  std::vector<std::string> conditions;
-  std::vector<std::string> methods;
-  int trials = 0;
-  std::uint64_t first_seed = 1;
-  int shard_index = 1;  // 1-based.
-  int shard_count = 1;
-  bool trial_reports = true;
-  /// The benchmark's configuration (trial::DumpTrialConfig, trial identity reset: the grid sets
-  /// method, condition and seed per trial). Every trial and the demos use it; a resume with
-  /// another config is a different benchmark.
-  std::string config;
-
-  json ToJson() const {
-    json t = json::array();
-    for (const auto& [name, source] : tasks) t.push_back({{"name", name}, {"source", source}});
-    return {{"format", kManifestFormat},   {"version", kManifestVersion},
-            {"tasks", t},                  {"conditions", conditions},
-            {"methods", methods},          {"trials", trials},
-            {"first_seed", first_seed},    {"shard", {{"index", shard_index}, {"count", shard_count}}},
-            {"trial_reports", trial_reports}, {"config", config}};
-  }
-  static Manifest FromJson(const json& j, const std::string& path) {
-    if (!j.is_object() || j.value("format", "") != kManifestFormat) {
-      throw std::runtime_error(path + ": not an odil bench tasks manifest (format '" +
-                               std::string(kManifestFormat) + "' expected)");
-    }
-    if (j.value("version", 0) != kManifestVersion) {
-      throw std::runtime_error(path + ": manifest version " + j.value("version", json()).dump() +
-                               " is not supported (this odil reads version " +
-                               std::to_string(kManifestVersion) + ")");
-    }
-    Manifest m;
-    try {
-      for (const json& t : j.at("tasks")) {
-        m.tasks.emplace_back(t.at("name").get<std::string>(), t.at("source").get<std::string>());
-      }
-      m.conditions = j.at("conditions").get<std::vector<std::string>>();
-      m.methods = j.at("methods").get<std::vector<std::string>>();
-      m.trials = j.at("trials").get<int>();
-      m.first_seed = j.at("first_seed").get<std::uint64_t>();
-      m.shard_index = j.at("shard").at("index").get<int>();
-      m.shard_count = j.at("shard").at("count").get<int>();
-      m.trial_reports = j.value("trial_reports", true);
-      // Folders from before configuration files ran with the built-in defaults.
-      m.config = j.value("config", std::string());
-      if (m.config.empty()) m.config = trial::DumpTrialConfig(BenchConfig(trial::DefaultTrialConfig()));
-    } catch (const json::exception& e) {
-      throw std::runtime_error(path + ": malformed manifest: " + e.what());
-    }
-    return m;
-  }
-  /// The options every trial starts from (then its own method, condition and seed).
-  trial::TrialOptions Options(const std::string& source) const {
-    return trial::ParseTrialConfig(config, source + " (config)");
-  }
-  /// `options` with the per-trial identity reset, so that it compares equal across configs that
-  /// differ only there (the grid overrides it anyway).
-  static trial::TrialOptions BenchConfig(trial::TrialOptions options) {
-    const trial::TrialOptions defaults = trial::DefaultTrialConfig();
-    options.method = defaults.method;
-    options.condition = defaults.condition;
-    options.seed = defaults.seed;
-    return options;
-  }
-  /// Empty if `other` asks for the same trials; otherwise what differs.
-  std::string Difference(const Manifest& other) const {
-    const json a = ToJson(), b = other.ToJson();
-    for (const char* key : {"tasks", "conditions", "methods", "trials", "first_seed", "shard"}) {
-      if (a.at(key) != b.at(key)) {
-        return std::string(key) + " was " + a.at(key).dump() + ", now " + b.at(key).dump();
-      }
-    }
-    if (config != other.config) return "config " + ConfigDifference(config, other.config);
-    return "";
-  }
-  /// The first key whose value differs between two dumps ("servo.timeout_s was 60, now 30").
-  static std::string ConfigDifference(const std::string& a, const std::string& b) {
-    std::istringstream sa(a), sb(b);
-    std::vector<std::string> path;  // Section keys by indentation level.
-    for (std::string la, lb; std::getline(sa, la);) {
-      if (!std::getline(sb, lb)) lb.clear();
-      const std::size_t indent = la.find_first_not_of(' ');
-      const std::size_t colon = la.find(':');
-      if (indent == std::string::npos || la[indent] == '#' || colon == std::string::npos) continue;
-      path.resize(indent / 2);
-      const std::string key = la.substr(indent, colon - indent);
-      if (la != lb) {
-        auto value = [](const std::string& line) {
-          const std::size_t c = line.find(':');
-          std::string v = c == std::string::npos ? line : line.substr(c + 1);
-          v = v.substr(0, v.find("  #"));
-          v.erase(0, v.find_first_not_of(' '));
-          return v;
-        };
-        std::string dotted;
-        for (const std::string& p : path) dotted += p + ".";
-        return dotted + key + " was " + value(la) + ", now " + value(lb);
-      }
-      path.push_back(key);
-    }
-    return "differs";
-  }
-};
-
-struct TrialId {
-  std::string task, condition, method;
-  std::uint64_t seed = 0;
-
-  std::string Key() const { return task + "/" + condition + "/" + method + "/" + std::to_string(seed); }
-  fs::path Dir() const {
-    return fs::path("trials") / task / condition / method / ("seed_" + std::to_string(seed));
-  }
-  fs::path Log() const {
-    return fs::path("logs") / (task + "_" + condition + "_" + method + "_" + std::to_string(seed) + ".log");
-  }
-  static TrialId Parse(const std::string& key) {
-    std::vector<std::string> parts;
-    std::stringstream ss(key);
-    for (std::string p; std::getline(ss, p, '/');) parts.push_back(p);
-    if (parts.size() != 4) throw std::runtime_error("--trial " + key + ": expected TASK/CONDITION/METHOD/SEED");
-    return {parts[0], parts[1], parts[2], std::stoull(parts[3])};
-  }
-};
-
-/// Every trial of the manifest (all shards), in the order the scheduler runs them: task,
-/// condition, seed, then method, so that every method's row of a cell fills at the same pace.
-std::vector<TrialId> AllTrials(const Manifest& m) {
-  std::vector<TrialId> ids;
-  for (const auto& [task, source] : m.tasks) {
-    for (const std::string& condition : m.conditions) {
-      for (int k = 0; k < m.trials; ++k) {
-        for (const std::string& method : m.methods) {
-          ids.push_back({task, condition, method, m.first_seed + static_cast<std::uint64_t>(k)});
-        }
-      }
-    }
-  }
-  return ids;
+/// The options every trial of `m` starts from (then its own method, condition and seed);
+/// `source` names the manifest in errors.
+trial::TrialOptions TrialOptionsOf(const Manifest& m, const std::string& source) {
+  return trial::ParseTrialConfig(m.config, source + " (config)");
 }
 
-/// The shard's deterministic slice: trial i of AllTrials belongs to shard (i mod n) + 1.
-std::vector<TrialId> ShardTrials(const Manifest& m) {
-  const std::vector<TrialId> all = AllTrials(m);
-  std::vector<TrialId> mine;
-  for (std::size_t i = 0; i < all.size(); ++i) {
-    if (static_cast<int>(i % static_cast<std::size_t>(m.shard_count)) + 1 == m.shard_index) {
-      mine.push_back(all[i]);
-    }
-  }
-  return mine;
+/// `options` with the per-trial identity reset, so that it compares equal across configs that
+/// differ only there (the grid overrides it anyway).
+trial::TrialOptions BenchConfig(trial::TrialOptions options) {
+  const trial::TrialOptions defaults = trial::DefaultTrialConfig();
+  options.method = defaults.method;
+  options.condition = defaults.condition;
+  options.seed = defaults.seed;
+  return options;
 }
 
-std::optional<json> ReadJson(const fs::path& path) {
-  std::ifstream in(path);
-  if (!in) return std::nullopt;
-  try {
-    return json::parse(in);
-  } catch (const json::exception&) {
-    return std::nullopt;
-  }
-}
-
-/// A trial is done when its folder holds a complete result.json (the folder appears atomically).
-std::optional<json> DoneResult(const fs::path& out, const TrialId& id) {
-  std::optional<json> r = ReadJson(out / id.Dir() / "result.json");
-  if (r && r->value("complete", false)) return r;
-  return std::nullopt;
+/// bench.json of the folder `out` (Manifest::Load: a ConfigError naming the file and the key).
+/// Folders from before configuration files ran with the built-in defaults: the reader leaves
+/// their config empty, and it is filled in here, where odil::trial is at hand.
+Manifest LoadManifest(const fs::path& out) {
+  Manifest m = Manifest::Load(out / "bench.json");
+  if (m.config.empty()) m.config = trial::DumpTrialConfig(BenchConfig(trial::DefaultTrialConfig()));
+  return m;
 }
 
 // --- Set-up ----------------------------------------------------------------------------------
+
+/// Refuses a name given twice in a list option: each would run every trial twice.
+void RefuseRepeats(const std::string& option, const std::vector<std::string>& names) {
+  std::set<std::string> seen;
+  for (const std::string& name : names) {
+    if (!seen.insert(name).second) throw std::runtime_error(option + ": " + name + " given twice");
+  }
+}
 
 Manifest ManifestFromArgs(const BenchTasksArgs& args) {
   Manifest m;
@@ -261,6 +124,10 @@ Manifest ManifestFromArgs(const BenchTasksArgs& args) {
   for (const std::string& source : tasks) {
     const tasks::TaskSpec task = tasks::LoadTask(source);  // Names a bad task file.
     if (!seen.insert(task.name).second) throw std::runtime_error("--tasks: " + task.name + " given twice");
+    // The name becomes the folder trials/<name>/, which bench.json's reader insists on.
+    if (const std::string problem = TaskNameProblem(task.name); !problem.empty()) {
+      throw std::runtime_error("--tasks " + source + ": task name '" + task.name + "': " + problem);
+    }
     // A task file is recorded by its absolute path: the trial processes, a resume from another
     // folder and a merge must all find the same file.
     std::error_code ec;
@@ -273,23 +140,50 @@ Manifest ManifestFromArgs(const BenchTasksArgs& args) {
                               : std::vector<std::string>{"4dof", "4dof+", "6dof+"};
   }
   for (const std::string& c : m.conditions) (void)tasks::ConditionFromString(c);
+  RefuseRepeats("--conditions", m.conditions);
   m.methods = SplitList(args.methods);
   if (m.methods.empty()) m.methods = {"odil", "fgr_icp", "dinobot", "robotap"};
   for (const std::string& method : m.methods) (void)trial::MethodFromString(method);
+  RefuseRepeats("--methods", m.methods);
   m.trials = args.trials;
   if (m.trials < 1) throw std::runtime_error("--trials must be at least 1");
+  if (m.TrialCount() > kMaxBenchTrials) {
+    throw std::runtime_error("--trials " + std::to_string(m.trials) + ": " +
+                             std::to_string(m.tasks.size()) + " tasks x " +
+                             std::to_string(m.conditions.size()) + " conditions x " +
+                             std::to_string(m.methods.size()) + " methods x " +
+                             std::to_string(m.trials) + " = " + std::to_string(m.TrialCount()) +
+                             " trials; a benchmark has at most " + std::to_string(kMaxBenchTrials));
+  }
   m.first_seed = args.first_seed;
+  if (m.first_seed >
+      std::numeric_limits<std::uint64_t>::max() - static_cast<std::uint64_t>(m.trials - 1)) {
+    throw std::runtime_error("--first-seed " + std::to_string(m.first_seed) +
+                             ": the last seed of " + std::to_string(m.trials) +
+                             " trials would pass 18446744073709551615");
+  }
   if (!args.shard.empty()) {
     int i = 0, n = 0;
     char extra = 0;
-    if (std::sscanf(args.shard.c_str(), "%d/%d%c", &i, &n, &extra) != 2 || n < 1 || i < 1 || i > n) {
-      throw std::runtime_error("--shard " + args.shard + ": expected i/n with 1 <= i <= n (e.g. 2/4)");
+    if (std::sscanf(args.shard.c_str(), "%d/%d%c", &i, &n, &extra) != 2 || n < 1 || i < 1 ||
+        i > n || n > kMaxBenchTrials) {
+      throw std::runtime_error("--shard " + args.shard + ": expected i/n with 1 <= i <= n <= " +
+                               std::to_string(kMaxBenchTrials) + " (e.g. 2/4)");
     }
     m.shard_index = i;
     m.shard_count = n;
   }
   m.trial_reports = !args.no_trial_reports;
-  m.config = trial::DumpTrialConfig(Manifest::BenchConfig(LoadConfigOrDefaults(args.config)));
+  m.config = trial::DumpTrialConfig(BenchConfig(LoadConfigOrDefaults(args.config)));
+  // What this writes, the resume, the trials and the merge read back (bench_folder.h): a refusal
+  // here means that reader's lists disagree with the tasks / trial modules, a programmer's bug.
+  try {
+    (void)Manifest::FromJson(m.ToJson(), "bench.json");
+  } catch (const config::ConfigError& e) {
+    const std::string why =
+        std::string("the manifest of valid arguments does not read back: ") + e.what();
+    ODIL_CHECK(false, why.c_str());
+  }
   return m;
 }
 
@@ -327,9 +221,7 @@ void PrepareFolder(const fs::path& out, const Manifest& manifest, bool force, co
     if (!fs::exists(manifest_path, ec)) {
       why = "exists, is not empty and is not an `odil bench tasks` folder (no bench.json)";
     } else {
-      const std::optional<json> j = ReadJson(manifest_path);
-      if (!j) throw std::runtime_error(manifest_path.string() + ": unreadable or not JSON");
-      why = Manifest::FromJson(*j, manifest_path.string()).Difference(manifest);
+      why = LoadManifest(out).Difference(manifest);
       if (!why.empty()) why = "holds a different benchmark (" + why + ")";
     }
     if (!why.empty() && !force) {
@@ -386,7 +278,7 @@ std::map<std::string, std::string> EnsureDemos(const fs::path& out, const Manife
     }
     const auto t0 = Clock::now();
     const tasks::TaskSpec task = tasks::LoadTask(source);
-    sim::WorldOptions world_options = m.Options((out / "bench.json").string()).world;
+    sim::WorldOptions world_options = TrialOptionsOf(m, (out / "bench.json").string()).world;
     world_options.seed = 0;
     std::unique_ptr<sim::World> world = tasks::MakeWorld(task, world_options);
     const tasks::DemonstratorResult recorded = tasks::RecordDemonstration(*world, task, {});
@@ -414,9 +306,7 @@ std::map<std::string, std::string> EnsureDemos(const fs::path& out, const Manife
 
 void RunOneTrial(const BenchTasksArgs& args) {
   const fs::path out = args.out;
-  const std::optional<json> j = ReadJson(out / "bench.json");
-  if (!j) throw std::runtime_error((out / "bench.json").string() + ": missing or not JSON");
-  const Manifest m = Manifest::FromJson(*j, (out / "bench.json").string());
+  const Manifest m = LoadManifest(out);
   const TrialId id = TrialId::Parse(args.trial);
   std::string source;
   for (const auto& [name, s] : m.tasks) {
@@ -426,7 +316,7 @@ void RunOneTrial(const BenchTasksArgs& args) {
   const fs::path demo_dir = out / "demos" / id.task;
   const demo::Demonstration demo = demo::LoadDemonstration(demo_dir);
   const tasks::TaskSpec task = tasks::LoadTask(source);
-  trial::TrialOptions options = m.Options((out / "bench.json").string());
+  trial::TrialOptions options = TrialOptionsOf(m, (out / "bench.json").string());
   options.seed = id.seed;
   options.condition = tasks::ConditionFromString(id.condition);
   options.method = trial::MethodFromString(id.method);
@@ -570,7 +460,7 @@ ScheduleStats RunTrials(const fs::path& out, const std::vector<TrialId>& pending
     if (it == running.end()) continue;
     const Child child = it->second;
     running.erase(it);
-    std::optional<json> r = DoneResult(out, child.id);
+    std::optional<BenchTrialResult> r = DoneResult(out, child.id);
     std::string line;
     if (!r && !g_interrupted.load()) {
       const std::string why = "trial process " + DescribeExit(status) + ": " +
@@ -581,13 +471,13 @@ ScheduleStats RunTrials(const fs::path& out, const std::vector<TrialId>& pending
     if (!r) continue;  // Interrupted before it finished: a resume runs it again.
     ++done;
     ++stats.run;
-    const bool ok = r->value("success", false);
+    const bool ok = r->success;
     successes += ok ? 1 : 0;
     const double t = elapsed();
     const double eta = done > 0 ? t / done * (total - done) : NAN;
     char buffer[512];
     std::string detail = ok ? "success" : "failure";
-    if (!ok) detail += " (" + r->value("failure_stage", std::string()) + ")";
+    if (!ok) detail += " (" + r->failure_stage + ")";
     std::snprintf(buffer, sizeof(buffer), "%d/%d trials, %d ok, elapsed %s, ETA %s, %.0f trials/h | %s: %s",
                   done, total, successes, DurationText(t).c_str(), DurationText(eta).c_str(),
                   t > 0 ? 3600.0 * done / t : 0.0, child.id.Key().c_str(), detail.c_str());
@@ -602,14 +492,6 @@ ScheduleStats RunTrials(const fs::path& out, const std::vector<TrialId>& pending
 }
 
 // --- Tables -----------------------------------------------------------------------------------
-
-struct Cell {
-  int trials = 0;
-  int successes = 0;
-  std::vector<double> error_mm, error_deg, wall_s;
-  std::map<std::string, int> failure_stages;
-  std::map<std::string, int> failure_reasons;
-};
 
 double Median(std::vector<double> v) { return Percentile(std::move(v), 50.0); }
 
@@ -647,35 +529,11 @@ Aggregate BuildTables(const fs::path& out, const Manifest& m, const std::vector<
   Aggregate a;
   a.expected = static_cast<int>(ids.size());
   for (const TrialId& id : ids) {
-    const std::optional<json> r = DoneResult(out, id);
+    const std::optional<BenchTrialResult> r = DoneResult(out, id);
     if (!r) continue;
     ++a.found;
-    Cell& c = a.cells[id.task + "/" + id.condition + "/" + id.method];
-    ++c.trials;
-    const bool ok = r->value("success", false);
-    c.successes += ok ? 1 : 0;
-    if (r->contains("servo")) {
-      c.error_mm.push_back((*r)["servo"].value("final_error_mm", NAN));
-      c.error_deg.push_back((*r)["servo"].value("final_error_deg", NAN));
-    }
-    c.wall_s.push_back(r->value("wall_s", NAN));
-    if (!ok) {
-      ++c.failure_stages[r->value("failure_stage", std::string("?"))];
-      ++c.failure_reasons[r->value("failure_stage", std::string("?")) + ": " +
-                          r->value("failure_reason", std::string())];
-    }
-    json t = {{"task", id.task}, {"condition", id.condition}, {"method", id.method},
-              {"seed", id.seed}, {"success", ok},
-              {"failure_stage", r->value("failure_stage", std::string())},
-              {"failure_reason", r->value("failure_reason", std::string())},
-              {"wall_s", r->value("wall_s", json())},
-              {"folder", id.Dir().string()}};
-    if (r->contains("servo")) {
-      t["servo_error_mm"] = (*r)["servo"].value("final_error_mm", json());
-      t["servo_error_deg"] = (*r)["servo"].value("final_error_deg", json());
-      t["stages"] = (*r)["servo"].value("stages", json::array());
-      t["compute_time"] = (*r)["servo"].value("compute_time", json::object());
-    }
+    a.cells[id.task + "/" + id.condition + "/" + id.method].Add(*r);
+    const json t = TrialSummaryJson(id, *r);
     a.trials.push_back(t);
   }
 
@@ -928,10 +786,7 @@ void RunMerge(const MergeArgs& args) {
   std::optional<Manifest> merged;
   std::vector<fs::path> inputs;
   for (const std::string& in : args.inputs) {
-    const fs::path path = fs::path(in) / "bench.json";
-    const std::optional<json> j = ReadJson(path);
-    if (!j) throw std::runtime_error(path.string() + ": missing or not JSON (not an `odil bench tasks` folder)");
-    Manifest m = Manifest::FromJson(*j, path.string());
+    Manifest m = LoadManifest(in);
     m.shard_index = 1;
     m.shard_count = 1;
     if (merged && !merged->Difference(m).empty()) {

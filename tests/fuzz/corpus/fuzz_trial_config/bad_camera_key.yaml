@@ -1,0 +1,5 @@
+world:
+  cameras:
+    d405:
+      depth_noise:
+        sigma: 1

@@ -1,0 +1,4 @@
+servo:
+  wrist:
+    matcher:
+      type: superglue

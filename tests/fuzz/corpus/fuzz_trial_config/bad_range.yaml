@@ -1,0 +1,3 @@
+servo:
+  law:
+    gain_per_s: -1

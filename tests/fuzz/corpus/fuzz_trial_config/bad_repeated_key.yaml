@@ -1,0 +1,3 @@
+servo:
+  timeout_s: 45
+  timeout_s: 30

@@ -1,0 +1,2 @@
+trial:
+  seed: -3

@@ -1,0 +1,2 @@
+world:
+  sensor_noise: maybe

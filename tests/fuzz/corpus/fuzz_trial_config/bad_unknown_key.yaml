@@ -1,0 +1,3 @@
+servo:
+  law:
+    lambda: 1
