@@ -232,6 +232,11 @@ Tensor ParseTensor(std::string_view bytes, const std::string& source) {
                                   std::to_string(n));
     }
   };
+  if (has_raw && (!tensor.floats.empty() || !tensor.ints.empty() || !doubles.empty())) {
+    // The ONNX specification makes them exclusive; decoding both appended one to the other and
+    // the tensor loaded with more values than its dims (found by fuzz_onnx_weights).
+    reader.Fail("tensor '" + tensor.name + "' has both raw_data and typed data fields");
+  }
   if (has_raw) {
     // raw_data is the little-endian row-major array of the element type.
     auto element_size = [&]() -> std::size_t {

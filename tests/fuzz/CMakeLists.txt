@@ -34,7 +34,9 @@ function(odil_fuzz_target name)
     list(APPEND inputs ${CMAKE_CURRENT_SOURCE_DIR}/findings/${name})
   endif()
   add_test(NAME fuzz.replay.${name} COMMAND ${name}_replay ${inputs})
-  set_tests_properties(fuzz.replay.${name} PROPERTIES LABELS "unit;fuzz" TIMEOUT 600)
+  # Checks a harness samples for speed while fuzzing run on every replayed input.
+  set_tests_properties(fuzz.replay.${name} PROPERTIES LABELS "unit;fuzz" TIMEOUT 600
+                                                      ENVIRONMENT "ODIL_FUZZ_ROUND_TRIP_ALL=1")
 endfunction()
 
 file(GLOB ODIL_FUZZ_TARGET_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_*.cmake)

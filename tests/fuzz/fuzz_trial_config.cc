@@ -8,7 +8,11 @@
 // any other exception, a crash, a sanitizer report, a leak or a hang is a finding. Options that
 // load must also dump (DumpTrialConfig, what `odil config show` prints and every run writes as
 // config.yaml) to a file that loads again and dumps to the same text: a run's config.yaml must
-// repeat the run exactly.
+// repeat the run exactly. That round trip parses the whole 28 KB dump, four times the work of a
+// typical input, so it runs for one accepted input in kRoundTripEvery, chosen by a hash of the
+// input's bytes: the same input always gets the same checks (a finding replays). With
+// ODIL_FUZZ_ROUND_TRIP_ALL=1 (set by the ctest test fuzz.replay.fuzz_trial_config) every input
+// is checked; cli.config checks the round trip of the defaults and of a partial file.
 
 #include <cstdint>
 #include <cstdio>
@@ -20,8 +24,25 @@
 #include "odil/config/yaml_node.h"
 #include "odil/trial/trial_config.h"
 
+namespace {
+
+constexpr std::uint64_t kRoundTripEvery = 8;
+
+// FNV-1a: a fixed function of the bytes, the same on every machine and run.
+std::uint64_t Hash(const std::string& bytes) {
+  std::uint64_t h = 14695981039346656037ull;
+  for (const char c : bytes) {
+    h ^= static_cast<unsigned char>(c);
+    h *= 1099511628211ull;
+  }
+  return h;
+}
+
+}  // namespace
+
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   static const bool verbose = std::getenv("ODIL_FUZZ_VERBOSE") != nullptr;
+  static const bool round_trip_all = std::getenv("ODIL_FUZZ_ROUND_TRIP_ALL") != nullptr;
   const std::string text(reinterpret_cast<const char*>(data), size);
   std::string dumped;
   try {
@@ -34,6 +55,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
                  typeid(e).name(), e.what());
     std::abort();
   }
+  if (!round_trip_all && Hash(text) % kRoundTripEvery != 0) return 0;
   try {
     const std::string again =
         odil::trial::DumpTrialConfig(odil::trial::ParseTrialConfig(dumped, "config.yaml"));

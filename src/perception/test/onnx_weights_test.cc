@@ -144,10 +144,10 @@ TEST(OnnxWeights, RejectsMalformedBytes) {
   }
 }
 
-// Found by fuzz_onnx_weights: dims whose product overflows int64 (undefined behaviour, caught
-// by UBSan), and a double weight beyond float's range (it became infinity). Both are corrupt
-// files, refused naming the tensor.
-TEST(OnnxWeights, RefusesOverflowingDimsAndDoublesBeyondFloat) {
+// Found by fuzz_onnx_weights and its seeds: dims whose product overflows int64 (undefined
+// behaviour, caught by UBSan), raw and typed data in one tensor, and a double weight beyond
+// float's range (it became infinity). All are corrupt files, refused naming the tensor.
+TEST(OnnxWeights, RefusesOverflowingDimsMixedDataAndDoublesBeyondFloat) {
   auto model_with = [](const std::string& tensor) {
     return BytesField(7, BytesField(1, BytesField(4, "Relu")) + BytesField(5, tensor));
   };
@@ -180,6 +180,14 @@ TEST(OnnxWeights, RefusesOverflowingDimsAndDoublesBeyondFloat) {
         << message(model_with(tensor));
     EXPECT_NE(message(model_with(tensor)).find("beyond the float range"), std::string::npos);
   }
+  // raw_data and float_data in one tensor used to be decoded one after the other, and the
+  // tensor loaded with more values than its dims (found by fuzz_onnx_weights).
+  const std::string both = BytesField(8, "s") + VarintField(2, 1) +
+                           BytesField(4, RawBytes(std::vector<float>{1})) +
+                           BytesField(9, RawBytes(std::vector<float>{2}));
+  EXPECT_NE(message(model_with(both)).find("tensor 's' has both raw_data and typed data fields"),
+            std::string::npos)
+      << message(model_with(both));
   // Within range, a double tensor still loads as floats.
   const std::string fine = BytesField(8, "d") + VarintField(1, 2) + VarintField(2, 11) +
                            BytesField(10, RawBytes(std::vector<double>{1.5, -3e38}));
