@@ -15,9 +15,9 @@
 #       run it again and each target continues from its grown corpus; every run appends its
 #       figures to build-fuzz/long/<target>/runs.tsv, and the script prints the totals.
 #   bash scripts/fuzz.sh --merge [TARGET...]
-#       Adds to the committed corpus only those inputs of the kept corpus that add coverage
-#       (libFuzzer -merge=1; inputs already committed stay), so that CI starts from what the long
-#       runs found. Review and commit tests/fuzz/corpus/ afterwards.
+#       Adds to the committed corpus the fewest inputs of the kept corpus that reach the coverage
+#       edges it lacks (libFuzzer -set_cover_merge=1 -use_counters=0; inputs already committed
+#       stay), so that CI starts from what the long runs found. Commit tests/fuzz/corpus/ after.
 #   ODIL_FUZZ_NO_BUILD=1 skips the build step (the binaries in build-fuzz/ are used as they are).
 #   build-fuzz/tests/fuzz/<target> INPUT        # replay one input
 #   ODIL_FUZZ_VERBOSE=1 build-fuzz/tests/fuzz/<target> INPUT...   # print each input's outcome
@@ -218,8 +218,12 @@ merge)
     work="$BUILD_DIR/merge/$target"
     before=$(count_files "$committed")
     rc=0
-    run_one "$target" "$work" "$committed" "$kept" -merge=1 || rc=$?
-    grep -E "^MERGE-OUTER: [0-9]+ new files" "$work/log.txt" | sed "s/^/fuzz: $target: /" || true
+    # Edges only (no hit-count buckets) and a greedy set cover: the fewest inputs that reach
+    # every edge the kept corpus reaches and the committed one does not. Merging by libFuzzer's
+    # features instead kept a thousand files for one target.
+    run_one "$target" "$work" "$committed" "$kept" -set_cover_merge=1 -use_counters=0 || rc=$?
+    grep -E "^MERGE-OUTER: [0-9]+ new files|^MERGE-OUTER: .*new coverage edges" "$work/log.txt" \
+      | sed "s/^/fuzz: $target: /" || true
     echo "fuzz: $target: committed corpus $before -> $(count_files "$committed") inputs" \
          "($(du -sk "$committed" | cut -f1) KB)"
     check_run "$target" "$work" "$rc" || failed=1
