@@ -129,9 +129,9 @@ LighterGlueMatcher::LighterGlueMatcher(const std::string& weights_dir,
     : options_(options) {
   options_.Validate();
   const std::string path = (std::filesystem::path(weights_dir) / kLighterGlueFile).string();
-  if (!config::RegularFileProblem(path).empty()) {
-    throw std::invalid_argument(config::ShownText(path) +
-                                ": LighterGlue weights: " + config::RegularFileProblem(path) +
+  const std::string problem = config::RegularFileProblem(path);
+  if (!problem.empty()) {
+    throw std::invalid_argument(config::ShownText(path) + ": LighterGlue weights: " + problem +
                                 " (download " + std::string(kLighterGlueFile) +
                                 " separately and pass its directory as the weights directory)");
   }

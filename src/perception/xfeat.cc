@@ -215,9 +215,9 @@ XFeatExtractor::XFeatExtractor(const std::string& weights_dir, const XFeatOption
     : options_(options), net_(std::make_unique<Net>()) {
   options_.Validate();
   const std::string path = (std::filesystem::path(weights_dir) / kXFeatBackboneFile).string();
-  if (!config::RegularFileProblem(path).empty()) {
-    throw std::invalid_argument(config::ShownText(path) +
-                                ": XFeat backbone weights: " + config::RegularFileProblem(path) +
+  const std::string problem = config::RegularFileProblem(path);
+  if (!problem.empty()) {
+    throw std::invalid_argument(config::ShownText(path) + ": XFeat backbone weights: " + problem +
                                 " (download " + std::string(kXFeatBackboneFile) +
                                 " separately and pass its directory as the weights directory)");
   }
