@@ -19,6 +19,8 @@
 #       edges it lacks (libFuzzer -set_cover_merge=1 -use_counters=0; inputs already committed
 #       stay), so that CI starts from what the long runs found. Commit tests/fuzz/corpus/ after.
 #   ODIL_FUZZ_NO_BUILD=1 skips the build step (the binaries in build-fuzz/ are used as they are).
+#   ODIL_FUZZ_TMP=/dev/shm puts the harnesses' temporary folders on that file system (default:
+#   the run's own folder under build-fuzz/); on tmpfs the file-writing targets run ~20 % faster.
 #   build-fuzz/tests/fuzz/<target> INPUT        # replay one input
 #   ODIL_FUZZ_VERBOSE=1 build-fuzz/tests/fuzz/<target> INPUT...   # print each input's outcome
 #
@@ -33,7 +35,7 @@ MODE=ci
 case "${1:-}" in
   --long) MODE=long; shift ;;
   --merge) MODE=merge; shift ;;
-  -h|--help) sed -n '2,27p' "$0"; exit 0 ;;
+  -h|--help) sed -n '2,29p' "$0"; exit 0 ;;
 esac
 TARGETS=("$@")
 if [ ${#TARGETS[@]} -eq 0 ]; then
@@ -137,13 +139,15 @@ run_one() {
   shift 3
   local binary="$BUILD_DIR/tests/fuzz/$target" args rc=0
   mapfile -t args < <(fuzz_args "$target" "$work")
-  rm -rf "$work/artifacts" "$work/tmp"
-  mkdir -p "$work/artifacts" "$work/tmp"
-  # Harnesses' temporary folders go under $work/tmp, removed here even after a crash. stdin is
+  local tmp="$PWD/$work/tmp"
+  if [ -n "${ODIL_FUZZ_TMP:-}" ]; then tmp="$ODIL_FUZZ_TMP/odil-fuzz.$target.$$"; fi
+  rm -rf "$work/artifacts" "$tmp"
+  mkdir -p "$work/artifacts" "$tmp"
+  # Harnesses' temporary folders go under $tmp, removed here even after a crash. stdin is
   # /dev/null so that a path such as /dev/stdin in an input cannot block.
-  TMPDIR="$PWD/$work/tmp" "$binary" "$corpus" "${args[@]}" "$@" </dev/null >"$work/log.txt" 2>&1 \
+  TMPDIR="$tmp" "$binary" "$corpus" "${args[@]}" "$@" </dev/null >"$work/log.txt" 2>&1 \
     || rc=$?
-  rm -rf "$work/tmp"
+  rm -rf "$tmp"
   return $rc
 }
 

@@ -165,17 +165,6 @@ class RunStatus {
   double last_update_s_ = -1e9;
 };
 
-/// Fails fast (before a long run) if `dir` is a non-empty folder and --force was not given.
-void CheckOutput(const std::string& dir, bool force, const char* option) {
-  namespace fs = std::filesystem;
-  std::error_code ec;
-  if (!force && fs::exists(dir, ec) &&
-      (!fs::is_directory(dir, ec) || !fs::is_empty(dir, ec))) {
-    throw std::runtime_error(std::string(option) + " " + dir +
-                             " exists and is not empty (use --force to replace it)");
-  }
-}
-
 // --- odil demo -----------------------------------------------------------------------------
 
 struct DemoArgs {
@@ -196,7 +185,10 @@ void RunDemo(const DemoArgs& args) {
   const Progress progress(LevelOf(args.quiet, false), "");
   const tasks::TaskSpec task = tasks::LoadTask(args.task.empty() ? args.task_file : args.task);
   const trial::TrialOptions configured = LoadConfigOrDefaults(args.config);
-  CheckOutput(args.out, args.force, "--out");
+  // The output folder is checked and locked before the demonstration, not after it: a second
+  // `odil demo --out D` started meanwhile is refused at once instead of demonstrating for a
+  // minute and then finding D taken (or, with --force, replacing the first one's demo).
+  config::OutputDir out(args.out, args.force, {args.task_file, args.config});
   progress("task " + task.name + " (" + coordination::ToString(task.paradigm) + "), seed " +
            std::to_string(args.seed));
   // The demo's world seed is --seed (default 0), not the config's trial seed: a test trial
@@ -242,11 +234,10 @@ void RunDemo(const DemoArgs& args) {
     throw std::runtime_error("the demonstration of " + task.name + " did not achieve the task: " +
                              verdict.reason + "; nothing written (--keep-failed writes it anyway)");
   }
-  demo::SaveDemonstration(recorded.demonstration, args.out, args.force,
-                          {args.task_file, args.config});
+  demo::WriteDemonstration(recorded.demonstration, out);
   // What the demo was recorded with (only its world section applies), beside the demo.
-  report::WriteFileAtomically(std::filesystem::path(args.out) / "config.yaml",
-                              trial::DumpTrialConfig(configured));
+  report::WriteFileAtomically(out.staging() / "config.yaml", trial::DumpTrialConfig(configured));
+  out.Commit();
   const demo::Demonstration& d = recorded.demonstration;
   std::printf("demo of %s written to %s: %.1f s of motion, %zu samples, paradigm %s\n",
               task.name.c_str(), args.out.c_str(), d.trajectory.duration_s(), d.trajectory.size(),

@@ -38,6 +38,20 @@ bool Within(const fs::path& inner, const fs::path& outer) {
 
 }  // namespace
 
+std::string InputOverlap(const fs::path& folder, const std::vector<fs::path>& inputs) {
+  const fs::path resolved_folder = Resolved(folder);
+  for (const fs::path& input : inputs) {
+    if (input.empty()) continue;
+    const fs::path resolved_input = Resolved(input);
+    if (Within(resolved_input, resolved_folder))
+      return "holds this command's input " + input.string();
+    if (Within(resolved_folder, resolved_input)) {
+      return "lies inside this command's input " + input.string();
+    }
+  }
+  return "";
+}
+
 OutputDir::OutputDir(const fs::path& target, bool force, const std::vector<fs::path>& inputs)
     : target_(target), force_(force) {
   if (target.empty()) throw ConfigError("output folder: empty path");
@@ -60,7 +74,7 @@ OutputDir::OutputDir(const fs::path& target, bool force, const std::vector<fs::p
   }
   // Locked before the checks below, so that a second command cannot pass them while the first
   // is writing.
-  Lock(target);
+  lock_.emplace(target_, target);
   try {
     if (status.kind != PathKind::kMissing) {
       if (status.kind != PathKind::kDirectory) {
@@ -68,16 +82,9 @@ OutputDir::OutputDir(const fs::path& target, bool force, const std::vector<fs::p
                           ": exists and is not a folder (refusing to replace it)");
       }
       if (!fs::is_empty(target_, ec)) {
-        const fs::path resolved_target = Resolved(target_);
-        for (const fs::path& input : inputs) {
-          if (input.empty()) continue;
-          const fs::path resolved_input = Resolved(input);
-          const bool holds = Within(resolved_input, resolved_target);
-          if (holds || Within(resolved_target, resolved_input)) {
-            throw ConfigError(target.string() + ": refusing to replace this folder: it " +
-                              (holds ? "holds" : "lies inside") + " this command's input " +
-                              input.string() + " (choose another output folder)");
-          }
+        if (const std::string overlap = InputOverlap(target_, inputs); !overlap.empty()) {
+          throw ConfigError(target.string() + ": refusing to replace this folder: it " + overlap +
+                            " (choose another output folder)");
         }
         if (!force_) {
           throw ConfigError(target.string() +
@@ -91,26 +98,26 @@ OutputDir::OutputDir(const fs::path& target, bool force, const std::vector<fs::p
     fs::create_directories(staging_, ec);
     if (ec) throw ConfigError(target.string() + ": cannot create a folder here: " + ec.message());
   } catch (...) {
-    Unlock();  // The destructor does not run for a constructor that throws.
+    lock_.reset();  // The destructor does not run for a constructor that throws.
     throw;
   }
 }
 
-void OutputDir::Lock(const fs::path& shown) {
-  lock_path_ = target_.parent_path() / ("." + target_.filename().string() + ".lock");
+FolderLock::FolderLock(const fs::path& folder, const fs::path& shown) {
+  const fs::path lock_path = folder.parent_path() / ("." + folder.filename().string() + ".lock");
   // A lock file that another command unlinked between our open and our flock is not the lock:
   // retry on the file that is now at the path (at most a few times: each retry means another
   // command finished in between).
   for (int attempt = 0; attempt < 5; ++attempt) {
-    const int fd = ::open(lock_path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    const int fd = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
     if (fd < 0) {
-      throw ConfigError(shown.string() + ": cannot create the lock file " + lock_path_.string() +
+      throw ConfigError(shown.string() + ": cannot create the lock file " + lock_path.string() +
                         ": " + std::strerror(errno));
     }
     if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
       const int err = errno;
       std::string holder;
-      std::ifstream(lock_path_) >> holder;
+      std::ifstream(lock_path) >> holder;
       ::close(fd);
       if (err == EWOULDBLOCK) {
         throw ConfigError(shown.string() + ": another odil command" +
@@ -118,18 +125,19 @@ void OutputDir::Lock(const fs::path& shown) {
                           " is writing this folder; wait for it to finish or choose another "
                           "output folder");
       }
-      throw ConfigError(shown.string() + ": cannot lock " + lock_path_.string() + ": " +
+      throw ConfigError(shown.string() + ": cannot lock " + lock_path.string() + ": " +
                         std::strerror(err));
     }
     struct stat held {
     }, now{};
-    if (::fstat(fd, &held) == 0 && ::stat(lock_path_.c_str(), &now) == 0 &&
+    if (::fstat(fd, &held) == 0 && ::stat(lock_path.c_str(), &now) == 0 &&
         held.st_ino == now.st_ino && held.st_dev == now.st_dev) {
       const std::string pid = std::to_string(::getpid()) + "\n";
       if (::ftruncate(fd, 0) == 0) {
         (void)!::write(fd, pid.data(), pid.size());
       }
-      lock_fd_ = fd;
+      path_ = lock_path;
+      fd_ = fd;
       return;
     }
     ::close(fd);
@@ -142,14 +150,11 @@ OutputDir::~OutputDir() {
     std::error_code ec;
     fs::remove_all(staging_, ec);
   }
-  Unlock();
 }
 
-void OutputDir::Unlock() {
-  if (lock_fd_ < 0) return;
-  ::unlink(lock_path_.c_str());  // Before the unlock: a command that opened it retries.
-  ::close(lock_fd_);
-  lock_fd_ = -1;
+FolderLock::~FolderLock() {
+  ::unlink(path_.c_str());  // Before the unlock: a command that opened it retries.
+  ::close(fd_);
 }
 
 void OutputDir::Commit() {

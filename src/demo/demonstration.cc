@@ -461,6 +461,13 @@ void SaveDemonstration(const Demonstration& demo, const fs::path& dir, bool forc
   CheckSavable(demo, dir);
   // Refuses a non-empty `dir` (or one holding an input) before anything is written.
   config::OutputDir out(dir, force, inputs);
+  WriteDemonstration(demo, out);
+  out.Commit();
+}
+
+void WriteDemonstration(const Demonstration& demo, const config::OutputDir& out) {
+  const fs::path& dir = out.target();
+  CheckSavable(demo, dir);
   std::array<double, 2> depth_units_per_m{};
   try {
     for (int c = 0; c < 2; ++c) {
@@ -483,7 +490,6 @@ void SaveDemonstration(const Demonstration& demo, const fs::path& dir, bool forc
   yaml.close();
   if (!yaml)
     throw ConfigError(yaml_path + ": could not write the file (permissions or disk space?)");
-  out.Commit();
 }
 
 Demonstration LoadDemonstration(const fs::path& dir) {

@@ -125,4 +125,22 @@ expect_fail "a benchmark has at most 1000000" \
   "$ODIL" bench tasks --trials 100000 --methods odil,fgr_icp,dinobot,robotap --out "$WORK/x" --quiet
 expect_fail "unknown task" "$ODIL" bench tasks --tasks no_such_task --out "$WORK/y" --quiet
 expect_fail "different benchmark" "$ODIL" bench tasks-merge --out "$WORK/m2" "$WORK/s1" "$OUT"
+# --force never empties a folder holding the command's own input (issue 23): here the config.
+cp "$WORK/shard.yaml" "$WORK/s1/mine.yaml"
+s1_before=$(cd "$WORK/s1" && find . -type f | sort | xargs md5sum)
+expect_fail "refusing to empty it with --force: it holds this command's input $WORK/s1/mine.yaml" \
+  "$ODIL" bench tasks --trials 3 --tasks lift_rack --methods fgr_icp --config "$WORK/s1/mine.yaml" \
+  --out "$WORK/s1" --force --quiet
+[ "$(cd "$WORK/s1" && find . -type f | sort | xargs md5sum)" == "$s1_before" ] ||
+  fail "a refused --force changed the folder"
+# One command per folder: while another holds OUT's lock, bench tasks is refused before it
+# looks at (or empties) the folder.
+flock -n "$WORK/.s2.lock" sleep 30 > /dev/null 2>&1 &
+holder=$!
+for _ in $(seq 50); do [ -e "$WORK/.s2.lock" ] && break; sleep 0.1; done
+expect_fail "another odil command" \
+  "$ODIL" bench tasks --trials 3 --tasks lift_rack --methods fgr_icp --out "$WORK/s2" --force --quiet
+pkill -P "$holder" 2> /dev/null || true
+wait "$holder" 2> /dev/null || true
+[ -s "$WORK/s2/bench.json" ] || fail "a refused bench tasks touched the locked folder"
 echo ok

@@ -83,6 +83,22 @@ wait "$first" || true
 python3 -c "import json,sys; r=json.load(open(sys.argv[1])); assert r['seed'] == 1, r['seed']" \
   "$WORK/shared/result.json" || fail "the first run's result is not seed 1's"
 [ ! -e "$WORK/.shared.lock" ] || fail "the lock file was left behind"
+# The same for odil demo, whose folder is locked before it demonstrates: the second demo is
+# refused at once, not a minute later, and the first one's demo is whole (with its config.yaml).
+"$ODIL" demo --task lift_rack --out "$WORK/demo2" --quiet > "$WORK/demo2.log" 2>&1 &
+first=$!
+for _ in $(seq 50); do
+  ls -a "$WORK" | grep -q '^\.demo2\.lock$' && break
+  sleep 0.1
+done
+started=$(date +%s)
+expect_fail "another odil command (process $first) is writing this folder" \
+  "$ODIL" demo --task lift_rack --out "$WORK/demo2" --force --quiet
+[ $(( $(date +%s) - started )) -le 10 ] || fail "the second demo was not refused at once"
+wait "$first" || fail "the first demo failed: $(cat "$WORK/demo2.log")"
+[ -s "$WORK/demo2/demo.yaml" ] && [ -s "$WORK/demo2/config.yaml" ] ||
+  fail "the first demo is not whole: $(ls "$WORK/demo2")"
+[ ! -e "$WORK/.demo2.lock" ] || fail "the demo's lock file was left behind"
 
 # Bad demo folders.
 expect_fail "does not exist" "$ODIL" run --demo "$WORK/nothing" --out "$WORK/r1" --quiet

@@ -11,7 +11,6 @@
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
-#include <sys/file.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -187,30 +186,11 @@ Manifest ManifestFromArgs(const BenchTasksArgs& args) {
   return m;
 }
 
-/// Holds an exclusive lock on the output folder for the benchmark's lifetime: two schedulers
-/// writing one folder would run every trial twice and race on the tables.
-class FolderLock {
- public:
-  explicit FolderLock(const fs::path& dir) {
-    const fs::path path = dir / ".bench.lock";
-    fd_ = open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-    if (fd_ < 0) throw std::runtime_error(path.string() + ": cannot create the lock file");
-    if (flock(fd_, LOCK_EX | LOCK_NB) != 0) {
-      close(fd_);
-      throw std::runtime_error(dir.string() + ": another `odil bench tasks` is writing this folder");
-    }
-  }
-  ~FolderLock() { close(fd_); }
-  FolderLock(const FolderLock&) = delete;
-  FolderLock& operator=(const FolderLock&) = delete;
-
- private:
-  int fd_ = -1;
-};
-
 /// Creates or resumes the output folder: a new or empty folder gets the manifest; a folder with
-/// the same manifest is resumed; anything else is refused unless --force (then emptied).
-void PrepareFolder(const fs::path& out, const Manifest& manifest, bool force, const ProgressLine& log) {
+/// the same manifest is resumed; anything else is refused unless --force (then emptied, but
+/// never when it holds or lies inside one of `inputs`: the config or a task file).
+void PrepareFolder(const fs::path& out, const Manifest& manifest, bool force,
+                   const std::vector<fs::path>& inputs, const ProgressLine& log) {
   std::error_code ec;
   const fs::path manifest_path = out / "bench.json";
   if (fs::exists(out, ec) && !fs::is_directory(out, ec)) {
@@ -229,6 +209,11 @@ void PrepareFolder(const fs::path& out, const Manifest& manifest, bool force, co
                                "; use another folder, or --force to start it over");
     }
     if (!why.empty()) {
+      if (const std::string overlap = config::InputOverlap(out, inputs); !overlap.empty()) {
+        throw std::runtime_error("--out " + out.string() + " " + why +
+                                 "; refusing to empty it with --force: it " + overlap +
+                                 " (choose another output folder)");
+      }
       log.Line("--force: emptying " + out.string());
       for (const auto& entry : fs::directory_iterator(out)) fs::remove_all(entry.path(), ec);
     } else {
@@ -734,9 +719,18 @@ void RunBenchTasks(const BenchTasksArgs& args_in) {
   const Manifest manifest = ManifestFromArgs(args);
   const int jobs = args.jobs > 0 ? args.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   const ProgressLine log(args.quiet ? ProgressLine::kQuiet : ProgressLine::kNormal, "[bench tasks] ");
-  const fs::path out = fs::absolute(args.out);
-  PrepareFolder(out, manifest, args.force, log);
-  const FolderLock lock(out);
+  fs::path out = fs::absolute(args.out);
+  if (out.filename().empty()) out = out.parent_path();  // A trailing separator.
+  std::error_code ec;
+  fs::create_directories(out.parent_path(), ec);
+  // Locked before the folder is checked or emptied, so that a second scheduler (or a
+  // tasks-merge into it) cannot empty or write the folder a first one is running in.
+  const config::FolderLock lock(out, args.out);
+  std::vector<fs::path> inputs = {args.config};
+  for (const auto& [name, source] : manifest.tasks) {
+    if (fs::path(source).is_absolute()) inputs.emplace_back(source);  // A task file, not a name.
+  }
+  PrepareFolder(out, manifest, args.force, inputs, log);
   RemoveStaleStaging(out);
   const std::string command = CommandLine(args, manifest);
   std::printf("%s\n", command.c_str());

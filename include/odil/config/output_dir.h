@@ -9,10 +9,34 @@
 //     second command is refused naming the first one's process.
 
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
 namespace odil::config {
+
+/// Why `folder` may not be replaced or emptied by a command reading `inputs`: "holds this
+/// command's input X" or "lies inside this command's input X" for the first input it overlaps
+/// (links and `..` resolved as far as they exist), or "" if it overlaps none.
+std::string InputOverlap(const std::filesystem::path& folder,
+                         const std::vector<std::filesystem::path>& inputs);
+
+/// One command at a time per output folder: an exclusive flock on `.<name>.lock` beside
+/// `folder`, holding the process id, taken on construction (a second command is refused with a
+/// ConfigError naming the first one's process) and released and removed on destruction. The
+/// folder itself need not exist.
+class FolderLock {
+ public:
+  /// `shown`: the path as the user gave it, for messages.
+  FolderLock(const std::filesystem::path& folder, const std::filesystem::path& shown);
+  ~FolderLock();
+  FolderLock(const FolderLock&) = delete;
+  FolderLock& operator=(const FolderLock&) = delete;
+
+ private:
+  std::filesystem::path path_;
+  int fd_ = -1;
+};
 
 class OutputDir {
  public:
@@ -40,12 +64,9 @@ class OutputDir {
   void Commit();
 
  private:
-  void Lock(const std::filesystem::path& shown);
-  void Unlock();
   std::filesystem::path target_;
   std::filesystem::path staging_;
-  std::filesystem::path lock_path_;
-  int lock_fd_ = -1;
+  std::optional<FolderLock> lock_;
   bool force_ = false;
   bool committed_ = false;
 };

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "odil/camera/rgbd_frame.h"
+#include "odil/config/output_dir.h"
 #include "odil/coordination/task_plan.h"
 #include "odil/geometry/pose.h"
 #include "odil/robot/types.h"
@@ -55,6 +56,11 @@ struct Demonstration {
 /// `inputs`: files the command read (task file, config): a `dir` holding one is never replaced.
 void SaveDemonstration(const Demonstration& demo, const std::filesystem::path& dir, bool force,
                        const std::vector<std::filesystem::path>& inputs = {});
+
+/// Writes `demo`'s files into `out`'s staging folder, without committing it: for a command
+/// that locks its output folder before it demonstrates, and adds files of its own beside the
+/// demo (`odil demo` writes config.yaml). Same checks and errors as SaveDemonstration.
+void WriteDemonstration(const Demonstration& demo, const config::OutputDir& out);
 
 /// Loads and validates a demo folder. Throws config::ConfigError naming the file and field that
 /// is missing or wrong (unknown format version, image size mismatch, bad trajectory, ...).

@@ -144,4 +144,29 @@ TEST_F(OutputDirTest, OneCommandPerOutputFolderAtATime) {
 }
 
 }  // namespace
+TEST_F(OutputDirTest, AFolderLockKeepsOutputDirsOut) {
+  // `bench tasks` locks its folder with a FolderLock (it resumes in place, without staging);
+  // an OutputDir into that folder (a tasks-merge) must be refused while the lock is held.
+  const fs::path target = root_ / "bench";
+  {
+    const FolderLock lock(target, "bench");
+    EXPECT_TRUE(fs::exists(root_ / ".bench.lock"));
+    EXPECT_THROW(OutputDir(target, true), ConfigError);
+    EXPECT_THROW(FolderLock(target, "bench"), ConfigError);
+  }
+  EXPECT_FALSE(fs::exists(root_ / ".bench.lock"));
+  EXPECT_NO_THROW(OutputDir(target, true));
+}
+
+TEST_F(OutputDirTest, InputOverlapNamesTheInputAndHowItOverlaps) {
+  fs::create_directories(root_ / "x" / "demo");
+  EXPECT_EQ(InputOverlap(root_ / "x", {"", root_ / "y.yaml", root_ / "x" / "demo"}),
+            "holds this command's input " + (root_ / "x" / "demo").string());
+  EXPECT_EQ(InputOverlap(root_ / "x" / "demo" / "run", {root_ / "x"}),
+            "lies inside this command's input " + root_.string() + "/x");
+  // A name that only shares a prefix is not inside: x2 is not in x.
+  EXPECT_EQ(InputOverlap(root_ / "x2", {root_ / "x"}), "");
+  EXPECT_EQ(InputOverlap(root_ / "x", {}), "");
+}
+
 }  // namespace odil::config
