@@ -1,7 +1,9 @@
 #include "odil/sim/mjcf.h"
 
 #include <algorithm>
+#include <cstring>
 #include <iomanip>
+#include <regex>
 #include <sstream>
 
 #include "odil/sim/mujoco_conversions.h"
@@ -170,6 +172,11 @@ void WriteArm(const robot::ArmDescription& arm, const MjcfOptions& opt, std::ost
   }
 }
 
+// Lines ended so far in `text` (the 1-based number of the line being written, minus one).
+int LineCount(const std::string& text) {
+  return static_cast<int>(std::count(text.begin(), text.end(), '\n'));
+}
+
 }  // namespace
 
 ContactCapacity ContactCapacityFor(int geoms) {
@@ -257,15 +264,25 @@ GeneratedModel GenerateWorldMjcf(const robot::RobotDescription& robot,
   }
   world << "    </body>\n";
 
-  // Objects.
+  // Objects. Their lines are recorded (relative to their section for now) for the source map.
+  std::vector<MjcfSourceSpan> asset_spans, world_spans;
   for (const ObjectInstance& inst : scene.objects) {
+    const int assets_before = LineCount(assets.str());
     for (const MaterialSpec& m : inst.object.materials) {
       AddMaterial(m, inst.name + "/" + m.name, inst.texture_seed_offset, assets, out);
     }
+    asset_spans.push_back({assets_before, LineCount(assets.str()) - assets_before, inst.name,
+                           "materials", inst.object.source, 0});
+    const int body_before = LineCount(world.str());
     const Pose X_WO = X_WR * inst.X_RO;
     world << "    <body name=\"" << inst.name << "\" " << PoseAttrs(X_WO) << ">\n";
     if (inst.object.free) world << "      <freejoint name=\"" << inst.name << "/free\"/>\n";
+    const int fragment_before = LineCount(world.str());
+    world_spans.push_back({body_before, fragment_before - body_before, inst.name,
+                           "body and free joint", inst.object.source, 0});
     world << ReplaceAll(inst.object.mjcf_fragment, "${name}", inst.name) << "\n";
+    world_spans.push_back({fragment_before, LineCount(world.str()) - fragment_before, inst.name,
+                           "MJCF fragment", inst.object.mjcf_fragment_path, 1});
     world << "    </body>\n";
   }
 
@@ -297,10 +314,12 @@ GeneratedModel GenerateWorldMjcf(const robot::RobotDescription& robot,
       << "  <default>\n"
       << "    <geom solref=\"0.01 1\" solimp=\"0.95 0.99 0.001\"/>\n"
       << "  </default>\n"
-      << "  <asset>\n"
-      << assets.str() << "  </asset>\n"
-      << "  <worldbody>\n"
-      << world.str() << "  </worldbody>\n"
+      << "  <asset>\n";
+  const int assets_first_line = LineCount(xml.str()) + 1;
+  xml << assets.str() << "  </asset>\n"
+      << "  <worldbody>\n";
+  const int world_first_line = LineCount(xml.str()) + 1;
+  xml << world.str() << "  </worldbody>\n"
       << "  <contact>\n"
       << contacts.str() << "  </contact>\n"
       << "  <equality>\n"
@@ -309,7 +328,41 @@ GeneratedModel GenerateWorldMjcf(const robot::RobotDescription& robot,
       << actuators.str() << "  </actuator>\n"
       << "</mujoco>\n";
   out.xml = xml.str();
+  for (MjcfSourceSpan& span : asset_spans) span.first_line += assets_first_line;
+  for (MjcfSourceSpan& span : world_spans) span.first_line += world_first_line;
+  out.spans = std::move(asset_spans);
+  out.spans.insert(out.spans.end(), world_spans.begin(), world_spans.end());
   return out;
+}
+
+std::string CompileErrorMessage(const GeneratedModel& model, const std::string& mujoco_error) {
+  // MuJoCo 2.2 writes "XML Error: <what>\n\nElement 'geom', line 132\n" (parser) or
+  // "Error: <what>\nObject name = tray/rail_b, id = 28, line = 134, column = -1" (compiler).
+  std::string what = mujoco_error.substr(0, mujoco_error.find('\n'));
+  for (const char* prefix : {"XML Error: ", "Error: "}) {
+    if (what.rfind(prefix, 0) == 0) what = what.substr(std::strlen(prefix));
+  }
+  static const std::regex kLine(R"(line\s*=?\s*([0-9]{1,9}))");
+  std::smatch match;
+  int line = 0;
+  if (std::regex_search(mujoco_error, match, kLine)) line = std::stoi(match[1].str());
+  const std::string where = line > 0 ? model.DescribeLine(line) : "";
+  if (!where.empty()) return where + " does not compile in MuJoCo: " + what;
+  return "the generated MuJoCo model does not compile: " + what +
+         (line > 0 ? " (line " + std::to_string(line) + " of the model odil generates)" : "");
+}
+
+std::string GeneratedModel::DescribeLine(int line) const {
+  for (const MjcfSourceSpan& span : spans) {
+    if (line < span.first_line || line >= span.first_line + span.line_count) continue;
+    const std::string object = "object '" + span.object + "' (" + span.what;
+    if (span.file_first_line > 0 && !span.file.empty()) {
+      return span.file + ":" + std::to_string(span.file_first_line + line - span.first_line) +
+             ": " + object + ")";
+    }
+    return object + (span.file.empty() ? "" : ", " + span.file) + ")";
+  }
+  return "";
 }
 
 }  // namespace odil::sim

@@ -125,6 +125,7 @@ ObjectDescription LoadObject(const std::string& yaml_path) {
   o.free = root.BoolOr("free", true);
   const std::string fragment_path = Resolve(root["mjcf"].AsString(), yaml_path);
   o.mjcf_fragment = ReadText(fragment_path, root["mjcf"]);
+  o.mjcf_fragment_path = fragment_path;
   if (o.mjcf_fragment.find("<geom") == std::string::npos) {
     root["mjcf"].Fail("the MJCF fragment '" + fragment_path + "' has no <geom>");
   }

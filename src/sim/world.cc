@@ -157,7 +157,7 @@ mjModel* LoadFromMemory(const GeneratedModel& generated) {
   char error[1000] = "";
   mjModel* model = mj_loadXML("world.xml", vfs.get(), error, sizeof(error));
   if (model == nullptr) {
-    throw std::runtime_error(std::string("the generated MuJoCo model does not compile: ") + error);
+    throw std::runtime_error(CompileErrorMessage(generated, error));
   }
   return model;
 }

@@ -50,10 +50,27 @@ struct MjcfOptions {
   double armature = 0.1;      ///< Rotor inertia (kg m^2): keeps light distal links stable.
 };
 
+/// Lines of the generated model that come from a user's object, so that MuJoCo's compile errors,
+/// which name a line of the generated model, can name the object and its file instead.
+struct MjcfSourceSpan {
+  int first_line = 0;  ///< 1-based line of GeneratedModel::xml.
+  int line_count = 0;
+  std::string object;       ///< Instance name.
+  std::string what;         ///< "MJCF fragment", "body and free joint" or "materials".
+  std::string file;         ///< The file these lines show (may be empty: made in code).
+  int file_first_line = 0;  ///< Line of `file` that first_line shows (0: no line mapping).
+};
+
 struct GeneratedModel {
   std::string xml;
   /// Files for MuJoCo's virtual file system: name -> bytes (PNG textures).
   std::map<std::string, std::vector<unsigned char>> files;
+  std::vector<MjcfSourceSpan> spans;
+
+  /// Where a line of `xml` comes from: "FILE:LINE: object 'NAME' (MJCF fragment)" for a
+  /// fragment's line, "object 'NAME' (materials, FILE)" for lines generated from an object's
+  /// description, or "" for the lines odil writes itself (robot, table, cameras).
+  std::string DescribeLine(int line) const;
 };
 
 /// Contacts a compiled world may need at rest and in use: MuJoCo's default 100, plus 8 for each
@@ -66,6 +83,12 @@ struct ContactCapacity {
   int njmax = 0;
 };
 ContactCapacity ContactCapacityFor(int geoms);
+
+/// One line for MuJoCo's (multi-line) compile error of `model`: the object file and its line
+/// where the error's line lies in an object's fragment ("objects/bad.xml:10: object 'tray'
+/// (MJCF fragment) does not compile in MuJoCo: material 'tray/nosuch' not found in geom 28"),
+/// else the generated model's line.
+std::string CompileErrorMessage(const GeneratedModel& model, const std::string& mujoco_error);
 
 GeneratedModel GenerateWorldMjcf(const robot::RobotDescription& robot,
                                  const SceneDescription& scene, const MjcfOptions& options);

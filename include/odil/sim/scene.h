@@ -27,6 +27,9 @@ struct ObjectDescription {
   std::string type_name;      ///< e.g. "textured_box".
   std::string source;         ///< The YAML file it came from (for messages).
   std::string mjcf_fragment;  ///< Body contents with ${name} placeholders.
+  /// The file the fragment was read from (its whole text), for MuJoCo's compile errors; empty
+  /// for a fragment made in code.
+  std::string mjcf_fragment_path;
   std::vector<MaterialSpec> materials;
   bool free = true;           ///< Has a free joint (can be moved and grasped).
 };

@@ -11,12 +11,14 @@
 #include <array>
 #include <cstdio>
 #include <filesystem>
-#include <functional>
 #include <fstream>
+#include <functional>
+#include <sstream>
 
 #include "odil/camera/intrinsics.h"
 #include "odil/config/yaml_node.h"
 #include "odil/geometry/so3.h"
+#include "odil/sim/mjcf.h"
 #include "odil/sim/sim_robot.h"
 
 namespace odil::sim {
@@ -266,6 +268,76 @@ TEST(World, ContactCapacityIsSizedForTheScene) {
   World configured(robot::DefaultRobotDescription(), LoadScene("default"), set);
   EXPECT_EQ(configured.model()->nconmax, 1234);
   EXPECT_EQ(configured.model()->njmax, 5678);
+}
+
+// Issue 23: MuJoCo's compile errors named a line of the generated model, which the user never
+// sees; they must name the object's file and the line in it.
+TEST(World, CompileErrorsNameTheObjectFileAndLine) {
+  SceneDescription scene = LoadScene("default");
+  ASSERT_FALSE(scene.objects.empty());
+  ObjectInstance& object = scene.objects.back();
+  object.object.mjcf_fragment_path = "user/bad.xml";
+  object.object.mjcf_fragment =
+      "<geom name=\"${name}/a\" type=\"box\" size=\"0.01 0.01 0.01\"/>\n"
+      "<geom name=\"${name}/b\" type=\"box\" size=\"0.01 0.01 0.01\"\n"
+      "      material=\"no_such_material\"/>\n";
+  try {
+    World world(robot::DefaultRobotDescription(), scene, NoiselessOptions());
+    FAIL() << "a fragment naming a missing material compiled";
+  } catch (const std::runtime_error& e) {
+    const std::string what = e.what();
+    EXPECT_EQ(what.rfind("user/bad.xml:2: object '" + object.name +
+                             "' (MJCF fragment) does not compile in MuJoCo: ",
+                         0),
+              0u)
+        << what;
+    EXPECT_NE(what.find("no_such_material"), std::string::npos) << what;
+    EXPECT_EQ(what.find('\n'), std::string::npos) << what;  // One line.
+  }
+  object.object.mjcf_fragment =
+      "<geom name=\"${name}/a\" type=\"box\" size=\"0.01 0.01 0.01\"/>\n"
+      "\n<geom name=\"${name}/b\" type=\"box\" bogus=\"1\" size=\"0.01 0.01 0.01\"/>\n";
+  try {
+    World world(robot::DefaultRobotDescription(), scene, NoiselessOptions());
+    FAIL() << "a fragment with an unknown attribute compiled";
+  } catch (const std::runtime_error& e) {
+    EXPECT_EQ(std::string(e.what()).rfind("user/bad.xml:3: ", 0), 0u) << e.what();
+    EXPECT_NE(std::string(e.what()).find("bogus"), std::string::npos) << e.what();
+  }
+}
+
+// The source map's invariant: every fragment line of the generated model is that line of the
+// fragment's file, with ${name} replaced.
+TEST(World, TheSourceMapPointsAtTheFragmentsOwnLines) {
+  const SceneDescription scene = LoadScene("default");
+  const GeneratedModel model =
+      GenerateWorldMjcf(robot::DefaultRobotDescription(), scene, MjcfOptions{});
+  std::vector<std::string> xml_lines;
+  std::istringstream in(model.xml);
+  for (std::string line; std::getline(in, line);) xml_lines.push_back(line);
+  int fragments = 0;
+  for (const MjcfSourceSpan& span : model.spans) {
+    ASSERT_GE(span.first_line, 1);
+    ASSERT_LE(span.first_line + span.line_count - 1, static_cast<int>(xml_lines.size()));
+    if (span.what != "MJCF fragment") continue;
+    ++fragments;
+    const ObjectInstance& object = scene.objects[*scene.FindObject(span.object)];
+    EXPECT_FALSE(span.file.empty()) << span.object;
+    std::istringstream fragment(object.object.mjcf_fragment);
+    int k = 0;
+    for (std::string line; std::getline(fragment, line); ++k) {
+      for (std::size_t at; (at = line.find("${name}")) != std::string::npos;) {
+        line.replace(at, 7, object.name);
+      }
+      ASSERT_LT(k, span.line_count) << span.object;
+      EXPECT_EQ(xml_lines[span.first_line - 1 + k], line) << span.object << " line " << k + 1;
+      EXPECT_EQ(model.DescribeLine(span.first_line + k), span.file + ":" + std::to_string(k + 1) +
+                                                             ": object '" + span.object +
+                                                             "' (MJCF fragment)");
+    }
+  }
+  EXPECT_EQ(fragments, static_cast<int>(scene.objects.size()));
+  EXPECT_EQ(model.DescribeLine(1), "");  // <mujoco ...>: odil's own line.
 }
 
 // --- Camera models from WorldOptions (docs/camera.md, "Changing the camera models") ---------
