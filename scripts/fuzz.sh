@@ -206,6 +206,12 @@ long)
     total=$(awk -F'\t' '{s += $2} END {print s + 0}' "$dir/runs.tsv")
     echo "fuzz: $target: $(wc -l <"$dir/runs.tsv") runs, $total executions in all," \
          "kept corpus $(count_files "$dir/corpus") inputs ($dir/runs.tsv)"
+    # 72 is libFuzzer's exit code after SIGINT (Ctrl-C, or a stop at a target count): the run
+    # ended early and is resumable, which is not a finding unless it left an input behind.
+    if [ "$rc" -eq 72 ] && [ -z "$(find "$dir/artifacts" -type f)" ]; then
+      echo "fuzz: $target: interrupted (SIGINT); run the same command again to resume"
+      rc=0
+    fi
     check_run "$target" "$dir" "$rc" || failed=1
   done
   ;;

@@ -1,5 +1,8 @@
 #include "odil/config/user_path.h"
 
+#include <cstdint>
+#include <cstdio>
+
 #include "odil/config/yaml_node.h"
 
 namespace odil::config {
@@ -59,6 +62,42 @@ std::string ShownText(const std::string& text) {
   constexpr std::size_t kMaxShown = 200;
   if (text.size() <= kMaxShown) return text;
   return text.substr(0, kMaxShown) + "... (" + std::to_string(text.size()) + " characters)";
+}
+
+std::string Utf8Problem(const std::string& text) {
+  const auto byte_at = [&](std::size_t i) { return static_cast<unsigned char>(text[i]); };
+  const auto bad = [&](std::size_t i) {
+    char hex[8];
+    std::snprintf(hex, sizeof(hex), "0x%02x", byte_at(i));
+    return "byte " + std::string(hex) + " at offset " + std::to_string(i) + " is not UTF-8";
+  };
+  for (std::size_t i = 0; i < text.size();) {
+    const unsigned char c = byte_at(i);
+    if (c < 0x80) {
+      ++i;
+      continue;
+    }
+    // Lead byte: sequence length and the smallest code point it may encode (no overlongs).
+    std::size_t length = 0;
+    std::uint32_t code = 0, min_code = 0;
+    if (c >= 0xC2 && c <= 0xDF) {
+      length = 2, code = c & 0x1Fu, min_code = 0x80;
+    } else if (c >= 0xE0 && c <= 0xEF) {
+      length = 3, code = c & 0x0Fu, min_code = 0x800;
+    } else if (c >= 0xF0 && c <= 0xF4) {
+      length = 4, code = c & 0x07u, min_code = 0x10000;
+    } else {
+      return bad(i);
+    }
+    if (i + length > text.size()) return bad(i);
+    for (std::size_t k = 1; k < length; ++k) {
+      if ((byte_at(i + k) & 0xC0u) != 0x80u) return bad(i + k);
+      code = (code << 6) | (byte_at(i + k) & 0x3Fu);
+    }
+    if (code < min_code || code > 0x10FFFF || (code >= 0xD800 && code <= 0xDFFF)) return bad(i);
+    i += length;
+  }
+  return "";
 }
 
 void RequireRegularFile(const fs::path& path, const std::string& what) {

@@ -135,6 +135,9 @@ bool YamlNode::AsBool() const {
 std::string YamlNode::AsString() const {
   RequireDefined();
   if (!node_.IsScalar()) Fail("expected a string");
+  if (const std::string problem = Utf8Problem(node_.Scalar()); !problem.empty()) {
+    Fail("expected UTF-8 text: " + problem);
+  }
   return node_.Scalar();
 }
 

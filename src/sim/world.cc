@@ -490,6 +490,11 @@ void World::SetArmTarget(Arm arm, const ArmJoints& q_target_rad) {
   }
 }
 
+double World::gripper_target_opening_m(Arm arm) const {
+  const ArmServo& s = servos_[robot::Index(arm)];
+  return data_->ctrl[s.finger_actuator[0]] + data_->ctrl[s.finger_actuator[1]];
+}
+
 void World::SetGripperTarget(Arm arm, double opening_m, double max_force_n) {
   const ArmServo& s = servos_[robot::Index(arm)];
   const robot::GripperDescription& g = robot_.arm(arm).gripper;

@@ -22,6 +22,18 @@ std::string Format(double value) {
   return s.str();
 }
 
+std::string Millimetres(double m) {
+  return m < 0.01 ? Format(m * 1000.0) : std::to_string(static_cast<int>(std::lround(m * 1000.0)));
+}
+
+std::string LostText(const HeldObject& hold, double slip_m, const std::string& during,
+                     const sim::World& world) {
+  return hold.object + " dropped by the " + robot::ToString(hold.arm) + " gripper " + during +
+         " (t = " + Format(world.time_s()) + " s): it is " + Millimetres(slip_m) +
+         " mm from where the gripper held it (holds max_slip " + Millimetres(hold.max_slip_m) +
+         " mm)";
+}
+
 // The object's pose when the trial began (a from_start condition).
 const Pose& StartPose(const SuccessCondition& c, const StartPoses* start) {
   if (start != nullptr) {
@@ -139,6 +151,47 @@ Outcome Evaluate(sim::World& world, const TaskSpec& task, const StartPoses* star
   out.success = true;
   out.held_s = checks * period_s;
   return out;
+}
+
+HoldWatch::HoldWatch(const sim::World& world, const TaskSpec& task) {
+  for (const HeldObject& hold : task.holds) {
+    const geometry::Pose X_EO =
+        world.TcpPoseInRobot(hold.arm).inverse() * world.ObjectPose(hold.object);
+    held_.push_back({hold, X_EO, world.gripper_target_opening_m(hold.arm), false});
+    // The set-up's grasp must have held it near where the task placed it in the hand. Closing
+    // pads centre the object within the grasp's play (0.87 mm for insert_pencil's pencil), so
+    // this check allows at least kSetUpPlayM whatever max_slip is.
+    constexpr double kSetUpPlayM = 0.01;
+    for (const InitialGrasp& g : task.initial_grasps) {
+      const double slip_m = (X_EO.translation() - g.X_EO.translation()).norm();
+      if (g.arm != hold.arm || g.object != hold.object ||
+          slip_m <= std::max(hold.max_slip_m, kSetUpPlayM)) {
+        continue;
+      }
+      if (lost_.empty()) lost_ = LostText(hold, slip_m, "before the trial started", world);
+    }
+  }
+}
+
+const std::string& HoldWatch::Check(const sim::World& world, const std::string& during) {
+  // 1 mm wider than at the start is a release, not command noise.
+  constexpr double kReleaseMarginM = 0.001;
+  if (!lost_.empty()) return lost_;
+  for (Held& h : held_) {
+    if (h.released) continue;
+    if (world.gripper_target_opening_m(h.hold.arm) > h.opening_start_m + kReleaseMarginM) {
+      h.released = true;
+      continue;
+    }
+    const geometry::Pose X_EO =
+        world.TcpPoseInRobot(h.hold.arm).inverse() * world.ObjectPose(h.hold.object);
+    const double slip_m = (X_EO.translation() - h.X_EO_start.translation()).norm();
+    if (slip_m > h.hold.max_slip_m) {
+      lost_ = LostText(h.hold, slip_m, during, world);
+      return lost_;
+    }
+  }
+  return lost_;
 }
 
 }  // namespace odil::tasks

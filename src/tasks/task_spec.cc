@@ -238,6 +238,38 @@ struct Parser {
   }
 };
 
+// `holds:` (TaskSpec::holds): absent, every initial grasp is watched; a list names the ones to
+// watch (`holds: []` watches none). Only objects in a hand from the start can be held: the
+// watch starts at the trial's start.
+void ReadHolds(const YamlNode& node, const Parser& parser, TaskSpec* t) {
+  if (!node.IsDefined()) {
+    for (const InitialGrasp& g : t->initial_grasps) t->holds.push_back({g.arm, g.object});
+    return;
+  }
+  if (!node.IsSequence()) node.Fail("expected a list of {arm, object, max_slip}");
+  for (std::size_t i = 0; i < node.size(); ++i) {
+    const YamlNode h = node[i];
+    h.CheckKeys({"arm", "object", "max_slip"});
+    HeldObject held;
+    held.arm = ReadArm(h["arm"]);
+    parser.RequireObject(h["object"]);
+    held.object = h["object"].AsString();
+    held.max_slip_m = Positive(h, "max_slip", held.max_slip_m, 0.3);
+    const bool grasped = std::any_of(
+        t->initial_grasps.begin(), t->initial_grasps.end(),
+        [&](const InitialGrasp& g) { return g.arm == held.arm && g.object == held.object; });
+    if (!grasped) {
+      h["object"].Fail("'" + held.object + "' is not in the " + robot::ToString(held.arm) +
+                       " gripper at the start (initial_grasps): only objects held from the " +
+                       "trial's start are watched");
+    }
+    for (const HeldObject& other : t->holds) {
+      if (other.object == held.object) h["object"].Fail("'" + held.object + "' is held twice");
+    }
+    t->holds.push_back(held);
+  }
+}
+
 }  // namespace
 
 std::vector<std::string> BuiltinTaskNames() {
@@ -275,7 +307,7 @@ TaskSpec LoadTask(const std::string& name_or_path) {
 TaskSpec ParseTask(const std::string& yaml_text, const std::string& source) {
   const YamlNode root = YamlNode::Parse(yaml_text, source);
   root.CheckKeys({"name", "description", "paradigm", "servo_arm", "tolerance", "scene",
-                  "task_object", "bottleneck", "initial_grasps", "script", "randomization",
+                  "task_object", "bottleneck", "initial_grasps", "holds", "script", "randomization",
                   "success"});
   TaskSpec t;
   t.source = source;
@@ -355,6 +387,7 @@ TaskSpec ParseTask(const std::string& yaml_text, const std::string& source) {
     grasp.force_n = Positive(g, "force", 15.0, 20.0);
     t.initial_grasps.push_back(grasp);
   }
+  ReadHolds(root["holds"], parser, &t);
 
   const YamlNode script = root["script"];
   if (!script.IsDefined() || !script.IsSequence() || script.size() == 0) {

@@ -330,6 +330,15 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
   const Pose X_RO_test = world->ObjectPose(task.task_object);
   // Where the objects lay before the trial (conditions with `relative_to: start`).
   const tasks::StartPoses start_poses = tasks::RecordStartPoses(*world, task.success);
+  // The evaluator watches what the hands hold from here on (task `holds:`): a loss stops the
+  // trial at once with cause "dropped" instead of servoing and replaying an empty hand.
+  tasks::HoldWatch hold_watch(*world, task);
+  if (!hold_watch.lost().empty()) {
+    result.failure_stage = "dropped";
+    result.failure_reason = hold_watch.lost();
+    result.wall_s = SecondsSince(wall_start);
+    return result;
+  }
   const robot::Arm arm = task.servo_arm;
   // Where the TCP truly was at the demo's bottleneck: demo.X_RB is the controller's forward
   // kinematics of the readings, which the robot's kinematic errors (reality.robot) put off by
@@ -374,11 +383,17 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
     servo_wrist = recording_wrist.get();
   }
   servo::ServoRunOptions run_options;
-  run_options.stop = options.stop;
+  // The servo stops on the user's stop or on a dropped object (set in on_step below).
+  std::atomic<bool> stop_servo{false};
+  run_options.stop = &stop_servo;
   servo::Stage last_stage = servo::Stage::kFailed;
   cv::Mat last_global, last_wrist;
   run_options.on_step = [&](const servo::StepRecord& record, const camera::RgbdFrame* g,
                             const camera::RgbdFrame* w) {
+    if (!hold_watch.Check(*world, "during the servo").empty() ||
+        (options.stop != nullptr && options.stop->load())) {
+      stop_servo.store(true);
+    }
     if (record.stage != last_stage) {
       say(std::string(servo::ToString(record.stage)) + " at " +
           std::to_string(record.t_s).substr(0, 5) + " s" +
@@ -434,7 +449,16 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
     result.wall_s = SecondsSince(wall_start);
     return true;
   };
-  if (physics_failed()) return result;
+  // A dropped object (the evaluator's watch) stopped the servo: its own cause, not a servo one.
+  auto dropped = [&] {
+    if (hold_watch.lost().empty()) return false;
+    result.failure_stage = "dropped";
+    result.failure_reason = hold_watch.lost();
+    say("dropped: " + result.failure_reason);
+    result.wall_s = SecondsSince(wall_start);
+    return true;
+  };
+  if (physics_failed() || dropped()) return result;
   if (result.servo.failure_reason == "interrupted") {
     result.interrupted = true;
     result.failure_stage = "servo";
@@ -476,20 +500,24 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
       std::to_string(adapted.trajectory.duration_s()).substr(0, 4) + " s)");
   // With a video asked for, the replay is in it too: both cameras every fifth period (0.5 s at
   // 10 Hz), rendered only then (the controller needs no images while it replays).
-  std::function<void(double)> on_period;
-  if (options.keep_frames) {
-    const double servo_end_s = result.video.empty() ? 0.0 : result.video.back().t_s;
-    int period = 0;
-    on_period = [&, servo_end_s, period](double t_s) mutable {
-      constexpr int kReplayFrameEvery = 5;
-      if (++period % kReplayFrameEvery != 0) return;
-      result.video.push_back({servo_end_s + t_s, "replay",
-                              world->CaptureCamera(kGlobalCamera, false).frame.rgb.clone(),
-                              world->CaptureCamera(kWristCamera, false).frame.rgb.clone()});
-    };
-  }
+  // The replay stops on the user's stop or on a dropped object, checked every period.
+  std::atomic<bool> stop_replay{false};
+  const double servo_end_s = result.video.empty() ? 0.0 : result.video.back().t_s;
+  int period = 0;
+  const std::function<void(double)> on_period = [&](double t_s) {
+    if (!hold_watch.Check(*world, "during the replay").empty() ||
+        (options.stop != nullptr && options.stop->load())) {
+      stop_replay.store(true);
+    }
+    constexpr int kReplayFrameEvery = 5;
+    if (!options.keep_frames || ++period % kReplayFrameEvery != 0) return;
+    result.video.push_back({servo_end_s + t_s, "replay",
+                            world->CaptureCamera(kGlobalCamera, false).frame.rgb.clone(),
+                            world->CaptureCamera(kWristCamera, false).frame.rgb.clone()});
+  };
   result.execution_s =
-      Execute(robot, adapted.trajectory, options.stop, options.on_status, on_period);
+      Execute(robot, adapted.trajectory, &stop_replay, options.on_status, on_period);
+  if (physics_failed() || dropped()) return result;
   if (options.stop != nullptr && options.stop->load()) {
     result.interrupted = true;
     result.failure_stage = "execute";
@@ -497,8 +525,6 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
     result.wall_s = SecondsSince(wall_start);
     return result;
   }
-
-  if (physics_failed()) return result;
 
   // --- Evaluation (ground truth) ------------------------------------------------------------
   result.outcome = tasks::Evaluate(*world, task, &start_poses);

@@ -37,6 +37,12 @@ std::string RegularFileProblem(const std::filesystem::path& path);
 /// The user's text for a message: cut after 200 characters (with the full length said).
 std::string ShownText(const std::string& text);
 
+/// "" if `text` is valid UTF-8 (no overlong forms, surrogates or code points beyond U+10FFFF);
+/// else where it is not, e.g. "byte 0xff at offset 1 is not UTF-8". YAML streams are Unicode:
+/// yaml-cpp passes other bytes through, and its emitter then writes them as escapes that read
+/// back as other characters (a demo's camera name changed in a save and reload).
+std::string Utf8Problem(const std::string& text);
+
 /// Throws ConfigError "<what> '<path>' <problem>" unless `path` is a regular file.
 void RequireRegularFile(const std::filesystem::path& path, const std::string& what);
 

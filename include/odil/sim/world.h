@@ -141,6 +141,8 @@ class World {
   /// velocity limits allow (linear interpolation, clamped to limits).
   void SetArmTarget(robot::Arm arm, const robot::ArmJoints& q_target_rad);
   void SetGripperTarget(robot::Arm arm, double opening_m, double max_force_n);
+  /// The opening the gripper is commanded to (m; what SetGripperTarget set, within the travel).
+  double gripper_target_opening_m(robot::Arm arm) const;
   /// The joint readings (what the robot's encoders report, reality.robot: zero offsets,
   /// quantisation, noise), stamped with the simulation time: one sample per instant (reads at
   /// the same time return the same values; each new instant draws new read noise).

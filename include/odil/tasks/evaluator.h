@@ -54,4 +54,28 @@ struct Outcome {
 /// `start`: as for CheckConditions.
 Outcome Evaluate(sim::World& world, const TaskSpec& task, const StartPoses* start = nullptr);
 
+/// Watches the task's held objects (TaskSpec::holds) on ground truth, for the evaluator: Check()
+/// every control period of the servo and the replay. A hold ends for good once its arm's gripper
+/// is commanded wider than at the start (the script lets go).
+class HoldWatch {
+ public:
+  /// Records where each held object is in its TCP frame now (the trial's start).
+  HoldWatch(const sim::World& world, const TaskSpec& task);
+  /// "" while every hold is kept; else why the first one was lost, e.g. "pencil dropped by the
+  /// right gripper during the servo (t = 12.30 s): it is 41 mm from where the gripper held it
+  /// (holds max_slip 30 mm)". A loss is kept: later calls return the same text.
+  const std::string& Check(const sim::World& world, const std::string& during);
+  const std::string& lost() const { return lost_; }
+
+ private:
+  struct Held {
+    HeldObject hold;
+    geometry::Pose X_EO_start;
+    double opening_start_m = 0.0;
+    bool released = false;
+  };
+  std::vector<Held> held_;
+  std::string lost_;
+};
+
 }  // namespace odil::tasks

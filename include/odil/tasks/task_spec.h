@@ -81,6 +81,18 @@ struct InitialGrasp {
   double force_n = 0.0;
 };
 
+/// An object a hand must keep, from the trial's start until the script opens that hand (task
+/// file `holds:`; by default every initial grasp). Losing it during the servo or the replay
+/// fails the trial at once with cause "dropped" (issue 23: a lid knocked from the hand went
+/// unnoticed and an empty hand was replayed). Watched on ground truth, by the evaluator.
+struct HeldObject {
+  robot::Arm arm = robot::Arm::kRight;
+  std::string object;
+  /// How far the object's origin may move in the TCP frame from where it was at the start
+  /// before it counts as lost (grasp play and slip stay well below the 3 cm default).
+  double max_slip_m = 0.03;
+};
+
 /// A point fixed in an object's frame.
 struct ObjectPoint {
   std::string object;
@@ -158,6 +170,7 @@ struct TaskSpec {
   /// Free text on the precision the task needs (clearance, grasp play), from the task file.
   std::string tolerance;
   std::vector<InitialGrasp> initial_grasps;
+  std::vector<HeldObject> holds;  ///< Watched during the servo and the replay.
   std::vector<Phase> script;
   RandomizationSpec randomization;
   SuccessSpec success;

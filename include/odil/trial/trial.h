@@ -121,7 +121,8 @@ struct TrialResult {
   std::uint64_t seed = 0;
   bool success = false;
   /// "setup", "servo", "adapt", "execute", "task", "physics" (a MuJoCo warning), "collision"
-  /// (the arms touched each other) or "" (success / interrupted); and why.
+  /// (the arms touched each other), "dropped" (a hand lost what the task says it holds) or ""
+  /// (success / interrupted); and why.
   std::string failure_stage;
   std::string failure_reason;
   bool interrupted = false;

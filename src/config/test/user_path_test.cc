@@ -68,5 +68,21 @@ TEST_F(UserPathTest, ALinkLoopIsNamedAsSuch) {
   EXPECT_THROW(RequireRegularFile(dir_ / "loop_a", "task file"), ConfigError);
 }
 
+// Checked against the Unicode standard's table of well-formed byte sequences (Table 3-7).
+TEST(Utf8Problem, AcceptsWellFormedUtf8AndNamesTheFirstBadByte) {
+  EXPECT_EQ(Utf8Problem(""), "");
+  EXPECT_EQ(Utf8Problem("lift_rack"), "");
+  EXPECT_EQ(Utf8Problem("caf\xc3\xa9 \xe2\x82\xac \xf0\x9f\xa4\x96 \xf4\x8f\xbf\xbf"), "");
+  EXPECT_EQ(Utf8Problem(std::string("a\0b", 3)), "");  // NUL is a character (U+0000).
+  EXPECT_EQ(Utf8Problem("w\xff\xffrist"), "byte 0xff at offset 1 is not UTF-8");
+  EXPECT_EQ(Utf8Problem("\xc0\xaf"), "byte 0xc0 at offset 0 is not UTF-8");      // Overlong '/'.
+  EXPECT_EQ(Utf8Problem("\xe0\x80\xaf"), "byte 0xe0 at offset 0 is not UTF-8");  // Overlong.
+  EXPECT_EQ(Utf8Problem("\xed\xa0\x80"), "byte 0xed at offset 0 is not UTF-8");  // Surrogate.
+  EXPECT_EQ(Utf8Problem("\xf4\x90\x80\x80"), "byte 0xf4 at offset 0 is not UTF-8");  // > U+10FFFF.
+  EXPECT_EQ(Utf8Problem("ab\xc3"), "byte 0xc3 at offset 2 is not UTF-8");            // Cut short.
+  EXPECT_EQ(Utf8Problem("\xc3(x"), "byte 0x28 at offset 1 is not UTF-8");  // Bad follower.
+  EXPECT_EQ(Utf8Problem("\x80"), "byte 0x80 at offset 0 is not UTF-8");    // Lone follower.
+}
+
 }  // namespace
 }  // namespace odil::config

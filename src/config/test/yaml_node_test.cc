@@ -40,6 +40,23 @@ TEST(YamlNode, ErrorsNameSourceAndField) {
   EXPECT_NE(e3.find("gains.kd: missing"), std::string::npos) << e3;
 }
 
+// A fuzz finding (issue 25): a demo's camera name with bytes 0xff loaded, and a save and reload
+// changed it (yaml-cpp's emitter wrote escapes that read back as U+00FF).
+TEST(YamlNode, TextThatIsNotUtf8IsRefusedNamingTheField) {
+  const YamlNode root = YamlNode::Parse("camera: {name: \"w\xff\xffrist\"}\n", "demo.yaml");
+  try {
+    root["camera"]["name"].AsString();
+    FAIL() << "non-UTF-8 text was accepted";
+  } catch (const ConfigError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("demo.yaml: camera.name"), std::string::npos) << what;
+    EXPECT_NE(what.find("expected UTF-8 text: byte 0xff at offset 1 is not UTF-8"),
+              std::string::npos)
+        << what;
+  }
+  EXPECT_EQ(YamlNode::Parse("name: caf\xc3\xa9\n", "x.yaml")["name"].AsString(), "caf\xc3\xa9");
+}
+
 TEST(YamlNode, UnknownKeysAreRejected) {
   const YamlNode root = YamlNode::Parse("gians: 1\nname: a\n", "c.yaml");
   const std::string e = ErrorOf([&] { root.CheckKeys({"gains", "name"}); });

@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <memory>
+
 #include "odil/geometry/so3.h"
 
 namespace odil::tasks {
@@ -185,4 +187,47 @@ TEST_F(EvaluatorTest, HeldForATime) {
 }
 
 }  // namespace
+// The hold watch (issue 23): quiet while the pencil is in the hand, "dropped" with the object,
+// the gripper and the distance once it is away, and silent again for a hand the script opened.
+TEST(HoldWatch, NamesTheDroppedObjectAndEndsWhenTheGripperOpens) {
+  const TaskSpec task = LoadTask("insert_pencil");
+  sim::WorldOptions options;
+  options.sensor_noise = false;
+  {
+    const std::unique_ptr<sim::World> world = MakeWorld(task, options);
+    HoldWatch watch(*world, task);
+    EXPECT_EQ(watch.Check(*world, "during the servo"), "");
+    world->Advance(0.5);  // Held by friction alone: it stays.
+    EXPECT_EQ(watch.Check(*world, "during the servo"), "");
+    const Pose X_RP = world->ObjectPose("pencil");
+    world->SetObjectPose("pencil", Pose::FromTranslation(Eigen::Vector3d(0.0, 0.05, 0.0)) * X_RP);
+    const std::string lost = watch.Check(*world, "during the servo");
+    EXPECT_EQ(lost.rfind("pencil dropped by the right gripper during the servo (t = ", 0), 0u)
+        << lost;
+    EXPECT_NE(lost.find(": it is 50 mm from where the gripper held it (holds max_slip 30 mm)"),
+              std::string::npos)
+        << lost;
+    // Kept once lost, even if it is put back.
+    world->SetObjectPose("pencil", X_RP);
+    EXPECT_EQ(watch.Check(*world, "during the replay"), lost);
+  }
+  {
+    const std::unique_ptr<sim::World> world = MakeWorld(task, options);
+    HoldWatch watch(*world, task);
+    world->SetGripperTarget(robot::Arm::kRight, 0.03, 15.0);  // The script lets go.
+    EXPECT_EQ(watch.Check(*world, "during the replay"), "");
+    world->SetObjectPose("pencil", Pose::FromTranslation(Eigen::Vector3d(0.4, 0.2, 0.05)));
+    EXPECT_EQ(watch.Check(*world, "during the replay"), "");
+  }
+  {
+    // A set-up grasp that did not hold: lost before the trial starts.
+    const std::unique_ptr<sim::World> world = MakeWorld(task, options);
+    world->SetObjectPose("pencil", Pose::FromTranslation(Eigen::Vector3d(0.4, 0.2, 0.05)));
+    const HoldWatch watch(*world, task);
+    EXPECT_NE(watch.lost().find("pencil dropped by the right gripper before the trial started"),
+              std::string::npos)
+        << watch.lost();
+  }
+}
+
 }  // namespace odil::tasks

@@ -178,4 +178,51 @@ TEST(TaskSpec, YamlErrorsNameTheField) {
 }
 
 }  // namespace
+// `holds:` (issue 23): by default every initial grasp is watched; a list chooses; only objects
+// in a hand from the start can be held, each once, with a slip bound in (0, 0.3] m.
+TEST(TaskSpec, HoldsDefaultToTheInitialGraspsAndAreChecked) {
+  const std::string path = BuiltinPath("insert_pencil");
+  const std::string good = ReadFile(path);
+  const TaskSpec t = ParseTask(good, path);
+  ASSERT_EQ(t.holds.size(), 1u);
+  EXPECT_EQ(t.holds[0].arm, robot::Arm::kRight);
+  EXPECT_EQ(t.holds[0].object, "pencil");
+  EXPECT_DOUBLE_EQ(t.holds[0].max_slip_m, 0.03);
+  EXPECT_TRUE(LoadTask("lift_rack").holds.empty());  // Nothing in a hand at the start.
+
+  const std::string anchor = "\nscript:\n";
+  ASSERT_NE(good.find(anchor), std::string::npos);
+  const auto with = [&](const std::string& holds) {
+    std::string text = good;
+    text.replace(text.find(anchor), anchor.size(), "\n" + holds + "\nscript:\n");
+    return ParseTask(text, path);
+  };
+  EXPECT_TRUE(with("holds: []").holds.empty());
+  const TaskSpec explicit_hold = with("holds: [{arm: right, object: pencil, max_slip: 0.01}]");
+  ASSERT_EQ(explicit_hold.holds.size(), 1u);
+  EXPECT_DOUBLE_EQ(explicit_hold.holds[0].max_slip_m, 0.01);
+  const std::vector<std::pair<std::string, std::vector<std::string>>> bad = {
+      {"holds: [{arm: left, object: pencil}]",
+       {"holds[0].object", "'pencil' is not in the left gripper at the start"}},
+      {"holds: [{arm: right, object: sharpener}]", {"holds[0].object", "initial_grasps"}},
+      {"holds: [{arm: right, object: pen}]", {"holds[0].object", "unknown object 'pen'"}},
+      {"holds: [{arm: right, object: pencil}, {arm: right, object: pencil}]",
+       {"holds[1].object", "held twice"}},
+      {"holds: [{arm: right, object: pencil, max_slip: 0}]", {"holds[0].max_slip", "(0, 0.3]"}},
+      {"holds: [{arm: right, object: pencil, slip: 0.01}]", {"holds[0].slip", "unknown key"}},
+      {"holds: {arm: right, object: pencil}", {"holds", "expected a list"}},
+  };
+  for (const auto& [holds, expected] : bad) {
+    SCOPED_TRACE(holds);
+    try {
+      with(holds);
+      ADD_FAILURE() << "no error";
+    } catch (const config::ConfigError& e) {
+      for (const std::string& part : expected) {
+        EXPECT_NE(std::string(e.what()).find(part), std::string::npos) << e.what();
+      }
+    }
+  }
+}
+
 }  // namespace odil::tasks

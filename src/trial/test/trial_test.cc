@@ -63,6 +63,20 @@ TEST(Trial, InsertPencilEndToEnd) {
   // The insertion itself needs the pencil within ~2 mm of the hole's axis (the task's
   // tolerance), so the servo must end well inside that.
   EXPECT_LT(r.servo_error_m, 0.002);
+
+  // The hold watch stops a trial at once (issue 23, `holds:`): with a 10 um slip bound the
+  // pencil's first movement in the grasp (0.05 mm in the first servo step, measured) counts as
+  // lost, and the trial ends with cause "dropped" instead of servoing an empty hand.
+  tasks::TaskSpec strict = task;
+  ASSERT_EQ(strict.holds.size(), 1u);
+  strict.holds[0].max_slip_m = 1e-5;
+  const TrialResult dropped = RunTrial(demo, strict, options);
+  EXPECT_EQ(dropped.failure_stage, "dropped");
+  EXPECT_EQ(dropped.failure_reason.rfind("pencil dropped by the right gripper during the servo", 0),
+            0u)
+      << dropped.failure_reason;
+  EXPECT_LE(dropped.servo.duration_s, 0.5);  // Stopped within a few control periods.
+  EXPECT_FALSE(dropped.success);
 }
 
 TEST(Trial, LiftRackEndToEnd) {
