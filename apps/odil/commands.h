@@ -35,6 +35,8 @@ void RegisterPoseCommand(CLI::App& app);
 void RegisterConfigCommand(CLI::App& app);
 /// `odil playback` (apps/odil/playback_command.cc).
 void RegisterPlaybackCommand(CLI::App& app);
+/// `odil robot frames` (apps/odil/robot_command.cc).
+void RegisterRobotCommand(CLI::App& app);
 
 /// The `--config FILE` option every trial-running command takes (docs/config.md).
 CLI::Option* AddConfigOption(CLI::App& cmd, std::string* path);

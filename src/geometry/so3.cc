@@ -57,6 +57,19 @@ Eigen::Quaterniond RotZ(double angle) {
   return Eigen::Quaterniond(Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitZ()));
 }
 
+Eigen::Vector3d RollPitchYaw(const Eigen::Matrix3d& R) {
+  // Row 2 of Rz Ry Rx is (-sin p, cos p sin r, cos p cos r); column 0 is cos p (cos y, sin y, .).
+  // atan2 of sine and cosine keeps pitch accurate near ±π/2, where asin loses half the digits.
+  const double cos_pitch = std::hypot(R(0, 0), R(1, 0));
+  const double pitch = std::atan2(-R(2, 0), cos_pitch);
+  constexpr double kGimbalLock = 1e-12;
+  if (cos_pitch < kGimbalLock) {
+    // cos p = 0: R = Rz(y -+ r) Ry(±π/2), so only y -+ r is defined; take r = 0.
+    return {0.0, pitch, std::atan2(-R(0, 1), R(1, 1))};
+  }
+  return {std::atan2(R(2, 1), R(2, 2)), pitch, std::atan2(R(1, 0), R(0, 0))};
+}
+
 double WrapAngle(double angle) {
   double a = std::remainder(angle, 2.0 * M_PI);  // In [-π, π].
   if (a <= -M_PI) a += 2.0 * M_PI;

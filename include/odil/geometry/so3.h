@@ -34,6 +34,11 @@ Eigen::Quaterniond RotX(double angle);
 Eigen::Quaterniond RotY(double angle);
 Eigen::Quaterniond RotZ(double angle);
 
+/// Fixed-axis roll, pitch, yaw (rad) of R = RotZ(yaw) RotY(pitch) RotX(roll), the convention of
+/// the task and robot files' `rpy`; pitch in [-π/2, π/2], roll and yaw in (-π, π]. At pitch
+/// ±π/2 (gimbal lock) roll is 0 and yaw carries the whole turn about z.
+Eigen::Vector3d RollPitchYaw(const Eigen::Matrix3d& R);
+
 /// Wraps an angle (rad) to (-π, π].
 double WrapAngle(double angle);
 

@@ -76,5 +76,32 @@ TEST(So3, WrapAngle) {
   EXPECT_NEAR(WrapAngle(-0.5), -0.5, 1e-15);
 }
 
+// Round trip against the composition the robot and task files use, over a grid that includes
+// the gimbal lock, and a known rotation.
+TEST(SO3, RollPitchYawInvertsTheFixedAxisComposition) {
+  for (double roll = -3.0; roll <= 3.0; roll += 0.75) {
+    for (double pitch = -M_PI / 2; pitch <= M_PI / 2 + 1e-9; pitch += M_PI / 8) {
+      for (double yaw = -3.0; yaw <= 3.0; yaw += 0.75) {
+        const Eigen::Matrix3d R = (RotZ(yaw) * RotY(pitch) * RotX(roll)).toRotationMatrix();
+        const Eigen::Vector3d rpy = RollPitchYaw(R);
+        const Eigen::Matrix3d back =
+            (RotZ(rpy.z()) * RotY(rpy.y()) * RotX(rpy.x())).toRotationMatrix();
+        EXPECT_LT((back - R).norm(), 1e-9) << roll << " " << pitch << " " << yaw;
+        if (std::abs(std::abs(pitch) - M_PI / 2) > 1e-6) {
+          EXPECT_NEAR(rpy.x(), roll, 1e-9);
+          EXPECT_NEAR(rpy.y(), pitch, 1e-9);
+          EXPECT_NEAR(rpy.z(), yaw, 1e-9);
+        }
+      }
+    }
+  }
+  // The TCP pointing down, closing along R's y: rpy_deg [180, 0, -90] as in the task files.
+  const Eigen::Vector3d rpy =
+      RollPitchYaw((RotZ(-M_PI / 2) * RotY(0.0) * RotX(M_PI)).toRotationMatrix());
+  EXPECT_NEAR(std::abs(rpy.x()), M_PI, 1e-12);
+  EXPECT_NEAR(rpy.y(), 0.0, 1e-12);
+  EXPECT_NEAR(rpy.z(), -M_PI / 2, 1e-12);
+}
+
 }  // namespace
 }  // namespace odil::geometry
