@@ -60,35 +60,47 @@ json ComputeStats(const servo::ServoRunResult& run) {
           {"max_ms", ms.back()},         {"budget_ms", 100.0},  {"steps_over_budget", over}};
 }
 
-/// Both cameras side by side, one frame per control step, with the stage and time written on it.
+/// The video's frames: both cameras side by side (a camera not read at a step shows its last
+/// image), with the stage and time written on it; `use` gets each in order.
+void ForEachComposedFrame(const std::vector<trial::VideoFrame>& frames,
+                          const std::function<void(const cv::Mat&)>& use) {
+  cv::Mat last_global, last_wrist;
+  for (const trial::VideoFrame& f : frames) {
+    if (!f.global_rgb.empty()) last_global = f.global_rgb;
+    if (!f.wrist_rgb.empty()) last_wrist = f.wrist_rgb;
+    char time[32];
+    std::snprintf(time, sizeof(time), "t = %.1f s", f.t_s);
+    use(report::ComposeVideoFrame(last_global, last_wrist, {f.stage, time}));
+  }
+}
+
+/// run.mp4: one composed frame per control step of the servo, then the replay every 0.5 s.
 bool WriteVideo(const std::filesystem::path& path, const std::vector<trial::VideoFrame>& frames,
                 const ProgressFn& progress) {
   auto say = [&](const std::string& what) {
     if (progress) progress(what);
   };
   report::VideoWriter writer;
-  cv::Mat last_global, last_wrist;
   bool opened = false;
-  for (const trial::VideoFrame& f : frames) {
-    if (!f.global_rgb.empty()) last_global = f.global_rgb;
-    if (!f.wrist_rgb.empty()) last_wrist = f.wrist_rgb;
-    char time[32];
-    std::snprintf(time, sizeof(time), "t = %.1f s", f.t_s);
-    const cv::Mat frame = report::ComposeVideoFrame(last_global, last_wrist, {f.stage, time});
+  bool failed = false;
+  ForEachComposedFrame(frames, [&](const cv::Mat& frame) {
+    if (failed) return;
     if (!opened) {
       const report::VideoStatus status = writer.Open(path.string(), frame.cols, frame.rows);
       if (!status.ok) {
         say("no video: " + status.error);
-        return false;
+        failed = true;
+        return;
       }
       opened = true;
     }
     const report::VideoStatus status = writer.AddFrame(frame);
     if (!status.ok) {
       say("no video: " + status.error);
-      return false;
+      failed = true;
     }
-  }
+  });
+  if (failed) return false;
   const report::VideoStatus status = writer.Close();
   if (!status.ok) say("no video: " + status.error);
   return status.ok;
@@ -106,6 +118,11 @@ void WriteReport(const std::filesystem::path& path, const demo::Demonstration& d
   for (const trial::KeyFrame& k : r.key_frames) {
     if (k.label == "global_final") in.final_global.rgb = k.rgb;
     if (k.label == "wrist_final") in.final_wrist.rgb = k.rgb;
+  }
+  for (const trial::StageFrame& f : r.stage_frames) {
+    char label[96];
+    std::snprintf(label, sizeof(label), "%s (t = %.1f s)", f.label.c_str(), f.t_s);
+    in.stage_frames.push_back({label, f.global_rgb, f.wrist_rgb});
   }
   in.steps = r.servo.steps;
   in.stages = r.servo.stages;
@@ -221,6 +238,18 @@ void WriteRunFolder(const std::filesystem::path& dir, const demo::Demonstration&
   }
   if (options.video && !result.video.empty()) {
     if (WriteVideo(dir / "run.mp4", result.video, progress)) links.push_back({"video", "run.mp4"});
+  }
+  if (options.frame_pngs && !result.video.empty()) {
+    // The video's frames as PNG files (frames/0000.png, ...), for papers and for tools that
+    // read images rather than MP4.
+    std::filesystem::create_directories(dir / "frames");
+    int index = 0;
+    ForEachComposedFrame(result.video, [&](const cv::Mat& frame) {
+      char name[32];
+      std::snprintf(name, sizeof(name), "%04d.png", index++);
+      camera::WriteRgbPng((dir / "frames" / name).string(), frame);
+    });
+    links.push_back({"frames (" + std::to_string(index) + " PNG)", "frames/"});
   }
   links.insert(links.end(), options.links.begin(), options.links.end());
   WriteReport(dir / "report.html", demo, result, options, links);

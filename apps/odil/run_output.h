@@ -27,6 +27,7 @@ struct RunFolderOptions {
   std::string demo_path;  ///< Recorded in result.json and the report.
   bool key_frame_pngs = true;    ///< bottleneck_*.png and the result's key frames as PNG files.
   bool video = false;            ///< run.mp4 from result.video (needs TrialOptions::keep_frames).
+  bool frame_pngs = false;       ///< frames/NNNN.png: the video's frames (needs keep_frames).
   int report_image_width_px = 960;  ///< Report images are JPEG, downscaled to this width.
   /// Extra links in the report (e.g. back to a benchmark's index), relative to the folder.
   std::vector<report::Link> links;

@@ -275,6 +275,7 @@ struct RunArgs {
   bool quiet = false;
   bool verbose = false;
   bool video = false;
+  bool frames = false;
   bool record = false;
 };
 
@@ -288,7 +289,7 @@ void RunRun(const RunArgs& args) {
   if (args.seed_given) options.seed = args.seed;
   if (args.condition_given) options.condition = tasks::ConditionFromString(args.condition);
   if (args.method_given) options.method = trial::MethodFromString(args.method);
-  options.keep_frames = args.video;
+  options.keep_frames = args.video || args.frames;
   // The demo, the config and the task file are inputs: --force never replaces a folder that
   // holds one (config/output_dir.h).
   config::OutputDir out(args.out, args.force, {args.demo, args.config, args.task_file});
@@ -310,6 +311,7 @@ void RunRun(const RunArgs& args) {
   RunFolderOptions folder;
   folder.demo_path = args.demo;
   folder.video = args.video;
+  folder.frame_pngs = args.frames;
   folder.config_yaml = trial::DumpTrialConfig(options);
   WriteRunFolder(out.staging(), demo, result, folder, progress.Callback());
   out.Commit();
@@ -371,6 +373,8 @@ void RegisterTaskCommands(CLI::App& app) {
                                           "odil | fgr_icp | dinobot | robotap (default odil)");
     cmd->add_option("--task-file", args->task_file, "Task file (default: the demo's task)");
     cmd->add_flag("--video", args->video, "Also write run.mp4 (both cameras: every servo step, then the replay every 0.5 s)");
+    cmd->add_flag("--frames", args->frames,
+                  "Also write the video's frames as PNG files, OUT/frames/0000.png, ...");
     cmd->add_flag("--record", args->record,
                   "Also record the servo's frames, joint states and commands into OUT/recording "
                   "for `odil playback` (docs/playback.md; ~2 MB per step)");

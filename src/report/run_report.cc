@@ -65,6 +65,26 @@ void AddCameraSection(HtmlReport& report, const char* camera, const CameraView& 
   }
 }
 
+// The key frames (a stage began, the servo ended, the replay ended) as one strip per camera,
+// at a third of the report's image width so that a strip of five fits a row.
+void AddKeyFrameStrips(HtmlReport& report, const RunReportInputs& in) {
+  if (in.stage_frames.empty()) return;
+  report.AddHeading("Key frames");
+  report.AddParagraph(
+      "What each camera saw when a servo stage began, when the servo ended and after the "
+      "replay (the video, run.mp4 with --video, has every step).");
+  ImageOptions small = in.image_options;
+  small.max_width_px = std::max(160, in.image_options.max_width_px / 3);
+  for (const bool wrist : {false, true}) {
+    std::vector<CaptionedImage> row;
+    for (const RunReportInputs::KeyFrames& k : in.stage_frames) {
+      const cv::Mat& rgb = wrist ? k.wrist_rgb : k.global_rgb;
+      if (!rgb.empty()) row.push_back({rgb, (wrist ? "wrist, " : "global, ") + k.label});
+    }
+    if (!row.empty()) report.AddImageRow(row, small);
+  }
+}
+
 LinePlot TimePlot(const std::string& title, const std::string& y_label, const std::string& unit,
                   const std::vector<Band>& bands) {
   LinePlot plot;
@@ -185,6 +205,7 @@ HtmlReport BuildRunReport(const RunReportInputs& in) {
                    in.image_options);
   AddCameraSection(report, "wrist", in.bottleneck_wrist, in.final_wrist, in.wrist_matches,
                    in.image_options);
+  AddKeyFrameStrips(report, in);
 
   if (in.steps.empty()) {
     report.AddHeading("Steps");

@@ -394,11 +394,17 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
         (options.stop != nullptr && options.stop->load())) {
       stop_servo.store(true);
     }
+    if (g != nullptr) last_global = g->rgb;
+    if (w != nullptr) last_wrist = w->rgb;
     if (record.stage != last_stage) {
       say(std::string(servo::ToString(record.stage)) + " at " +
           std::to_string(record.t_s).substr(0, 5) + " s" +
           (record.event.empty() ? "" : ": " + record.event));
       last_stage = record.stage;
+      const std::string stage = servo::ToString(record.stage);
+      result.stage_frames.push_back(
+          {record.stage == servo::Stage::kConverged ? stage : stage + " begins", record.t_s,
+           last_global.clone(), last_wrist.clone()});
     }
     if (options.on_status) {
       TrialStatus status;
@@ -413,8 +419,6 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
       status.compute_ms = record.compute_ms;
       options.on_status(status);
     }
-    if (g != nullptr) last_global = g->rgb;
-    if (w != nullptr) last_wrist = w->rgb;
     if (options.keep_frames) {
       result.video.push_back({record.t_s, servo::ToString(record.stage),
                               g != nullptr ? g->rgb.clone() : cv::Mat(),
@@ -429,6 +433,10 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
   const Pose X_RE_true = world->TcpPoseInRobot(arm);
   result.servo_error_m = geometry::TranslationDistance(X_RE_true, X_RBt_true);
   result.servo_error_rad = geometry::RotationDistance(X_RE_true, X_RBt_true);
+  if (!result.servo.converged) {  // Else the "converged" frame is the servo's end.
+    result.stage_frames.push_back(
+        {"servo ends", world->time_s(), last_global.clone(), last_wrist.clone()});
+  }
   if (!last_global.empty()) result.key_frames.push_back({"global_final", last_global.clone()});
   if (!last_wrist.empty()) result.key_frames.push_back({"wrist_final", last_wrist.clone()});
   // A broken simulation is not a result of the method (issue 20: every MuJoCo warning fails
@@ -541,6 +549,8 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
   {
     sim::Capture final_global = world->CaptureCamera(kGlobalCamera, false);
     result.key_frames.push_back({"global_after_task", final_global.frame.rgb});
+    result.stage_frames.push_back({"after the replay", world->time_s(), final_global.frame.rgb,
+                                   world->CaptureCamera(kWristCamera, false).frame.rgb});
   }
   say(result.success ? "task succeeded" : "task failed: " + result.failure_reason);
   result.wall_s = SecondsSince(wall_start);

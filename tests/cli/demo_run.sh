@@ -27,6 +27,11 @@ grep -Eq '^replay t +[0-9.]+/[0-9.]+ s \( *[0-9]+%\) +elapsed .* ETA ' "$WORK/ru
 status_lines=$(grep -c '^servo ' "$WORK/run.err")
 [ "$status_lines" -le 30 ] || fail "a log gets a status line every 5 s and per stage, not $status_lines"
 [ -s "$RUN/steps.csv" ] || fail "run wrote no steps.csv"
+# The report's strips of key frames (issue 23): both cameras when each stage began and after
+# the replay.
+for k in "global, stage2 begins" "wrist, stage3 begins" "wrist, converged" "global, after the replay"; do
+  grep -q "$k (t = " "$RUN/report.html" || fail "the report has no key frame '$k'"
+done
 python3 - "$RUN/result.json" <<'PY'
 import json, sys
 r = json.load(open(sys.argv[1]))
@@ -43,12 +48,19 @@ PY
 # On a terminal (script(1) gives one): the status line is rewritten in place; --verbose adds a
 # line per control period above it.
 if command -v script > /dev/null; then
-  script -qec "'$ODIL' run --demo '$DEMO' --out '$WORK/run_tty' --seed 1 --method fgr_icp --verbose" \
+  script -qec "'$ODIL' run --demo '$DEMO' --out '$WORK/run_tty' --seed 1 --method fgr_icp --verbose --frames" \
     "$WORK/tty.log" > /dev/null || true
   grep -aq $'\r\033\\[2Kservo ' "$WORK/tty.log" || fail "no status line rewritten in place on a terminal"
   periods=$(grep -ao 's\] servo stage' "$WORK/tty.log" | wc -l)
   [ "$periods" -ge 5 ] || fail "--verbose printed $periods per-period lines"
   [ -s "$WORK/run_tty/result.json" ] || fail "the terminal run wrote no result.json"
+  # --frames: the video's frames as PNG, one per servo step and every 0.5 s of the replay.
+  frames=$(ls "$WORK/run_tty/frames" | grep -c '^[0-9]\{4\}\.png$')
+  steps=$(( $(wc -l < "$WORK/run_tty/steps.csv") - 1 ))
+  [ "$frames" -gt "$steps" ] || fail "--frames wrote $frames PNGs for $steps servo steps"
+  [ "$(head -c 8 "$WORK/run_tty/frames/0000.png" | od -An -tx1 | tr -d ' ')" == 89504e470d0a1a0a ] ||
+    fail "frames/0000.png is not a PNG"
+  grep -q 'href="frames/"' "$WORK/run_tty/report.html" || fail "the report does not link the frames"
 else
   echo "skip: script(1) not found, terminal progress not checked"
 fi

@@ -44,6 +44,15 @@ struct RunReportInputs {
   PixelMatches wrist_matches;   ///< Inliers of the final wrist frame against the bottleneck.
   PixelMatches global_matches;  ///< Usually empty (ODIL matches wrist images only).
 
+  /// Both cameras when each stage began, when the servo ended and after the replay: shown as a
+  /// strip per camera. Images may be empty (that camera not read yet).
+  struct KeyFrames {
+    std::string label;
+    cv::Mat global_rgb;
+    cv::Mat wrist_rgb;
+  };
+  std::vector<KeyFrames> stage_frames;
+
   std::vector<servo::StepRecord> steps;
   std::vector<servo::StageSpan> stages;
 

@@ -107,6 +107,15 @@ struct KeyFrame {
   cv::Mat rgb;        ///< CV_8UC3, RGB order.
 };
 
+/// Both cameras when something began or ended (a servo stage, the replay), for the report's
+/// strip of key frames; an image is empty where that camera had not been read yet.
+struct StageFrame {
+  std::string label;  ///< e.g. "stage2 begins", "servo ends", "after the replay".
+  double t_s = 0.0;   ///< Robot time.
+  cv::Mat global_rgb;
+  cv::Mat wrist_rgb;
+};
+
 /// Per-step frames for the video: both cameras at one step.
 struct VideoFrame {
   double t_s = 0.0;
@@ -144,6 +153,7 @@ struct TrialResult {
   std::vector<std::pair<std::string, geometry::Pose>> final_poses_true;
   double wall_s = 0.0;  ///< The whole trial, set-up included.
   std::vector<KeyFrame> key_frames;
+  std::vector<StageFrame> stage_frames;  ///< In time order; always kept (a handful).
   std::vector<VideoFrame> video;
 };
 

@@ -61,6 +61,25 @@ TEST(RunReport, HasEverySection) {
   EXPECT_EQ(Count(html, "<rect class=\"band\""), 4 * 3);
 }
 
+// Issue 23: a strip of key frames per camera (a stage began, the servo ended, after the replay);
+// a camera not read yet at a key frame is left out of its strip, not shown as a placeholder.
+TEST(RunReport, KeyFramesAreAStripPerCamera) {
+  RunReportInputs in = sample::SampleRun(false);
+  const int without = BuildRunReport(in).image_count();
+  const cv::Mat global(48, 64, CV_8UC3, cv::Scalar(10, 120, 200));
+  const cv::Mat wrist(30, 40, CV_8UC3, cv::Scalar(200, 40, 10));
+  in.stage_frames = {{"stage1 begins (t = 1.1 s)", global, cv::Mat()},
+                     {"stage2 begins (t = 3.4 s)", global, wrist},
+                     {"after the replay (t = 30.1 s)", global, wrist}};
+  const HtmlReport report = BuildRunReport(in);
+  EXPECT_EQ(report.image_count(), without + 3 + 2);
+  const std::string html = report.ToHtml();
+  EXPECT_NE(html.find("Key frames"), std::string::npos);
+  EXPECT_NE(html.find("global, stage1 begins (t = 1.1 s)"), std::string::npos);
+  EXPECT_NE(html.find("wrist, after the replay (t = 30.1 s)"), std::string::npos);
+  EXPECT_EQ(html.find("wrist, stage1 begins"), std::string::npos);
+}
+
 TEST(RunReport, PlotsOnePointPerStepAndGapsWhereUnmeasured) {
   const RunReportInputs in = sample::SampleRun(true);
   const std::string html = BuildRunReport(in).ToHtml();
