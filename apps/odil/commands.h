@@ -37,6 +37,8 @@ void RegisterConfigCommand(CLI::App& app);
 void RegisterPlaybackCommand(CLI::App& app);
 /// `odil robot frames` (apps/odil/robot_command.cc).
 void RegisterRobotCommand(CLI::App& app);
+/// `odil task check` (apps/odil/task_check_command.cc).
+void RegisterTaskCheckCommand(CLI::App& app);
 
 /// The `--config FILE` option every trial-running command takes (docs/config.md).
 CLI::Option* AddConfigOption(CLI::App& cmd, std::string* path);

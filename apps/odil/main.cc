@@ -36,6 +36,7 @@ int main(int argc, char** argv) {
   odil::app::RegisterConfigCommand(app);
   odil::app::RegisterPlaybackCommand(app);
   odil::app::RegisterRobotCommand(app);
+  odil::app::RegisterTaskCheckCommand(app);
   CLI::App* bench = app.add_subcommand("bench", "Benchmarks that print the paper's tables");
   bench->require_subcommand(1);
   odil::app::RegisterBenchKinematics(*bench);

@@ -486,12 +486,7 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
   const Pose dX_RO_true = X_RO_test * X_RO_demo.inverse();
   result.dX_RO_error_m = geometry::TranslationDistance(dX_RO, dX_RO_true);
   result.dX_RO_error_rad = geometry::RotationDistance(dX_RO, dX_RO_true);
-  // 2 mm of padding (not the planner's default 5 mm): the stabilize arm's grasp sits a few cm
-  // from the servo arm at the bottleneck (insert_pencil), closer than 2 x 5 mm between some
-  // capsules once the object has turned, while MuJoCo's geometry does not touch.
-  planning::CollisionModelOptions collision;
-  collision.padding_m = 0.002;
-  coordination::AdaptContext context(world->robot_description(), collision);
+  coordination::AdaptContext context(world->robot_description(), AdaptCollisionOptions());
   context.collision_model().AddTable(task.scene.table_center, task.scene.table_size);
   const coordination::AdaptResult adapted = coordination::Adapt(
       demo.plan, demo.trajectory, dX_RO, robot.ReadJointState(), context, options.adapt);
@@ -555,6 +550,15 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
   say(result.success ? "task succeeded" : "task failed: " + result.failure_reason);
   result.wall_s = SecondsSince(wall_start);
   return result;
+}
+
+planning::CollisionModelOptions AdaptCollisionOptions() {
+  // 2 mm of padding (not the planner's default 5 mm): the stabilize arm's grasp sits a few cm
+  // from the servo arm at the bottleneck (insert_pencil), closer than 2 x 5 mm between some
+  // capsules once the object has turned, while MuJoCo's geometry does not touch.
+  planning::CollisionModelOptions collision;
+  collision.padding_m = 0.002;
+  return collision;
 }
 
 }  // namespace odil::trial

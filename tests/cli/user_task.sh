@@ -35,4 +35,19 @@ expect_fail "did not achieve the task" "$ODIL" demo --task-file "$WORK/too_high.
 grep -q "NOT achieved" "$WORK/d3.log" || fail "--keep-failed did not say the predicate failed"
 [ -s "$WORK/d3/demo.yaml" ] || fail "--keep-failed wrote no demo"
 grep -q "task predicate on the demo: achieved" "$WORK/demo.log" || fail "the good demo's verdict is missing"
+
+# odil task check (issue 23): the user's task passes; the one asking for 50 cm fails at the
+# demonstrator's verdict, with exit code 1.
+"$ODIL" task check --task-file "$EXAMPLE/lift_tray.yaml" --conditions 4dof --placements 1 \
+  --demo-seeds 1 > "$WORK/check.log" || fail "task check of the example failed: $(cat "$WORK/check.log")"
+for line in "^parse    ok: act-act, servo arm right" "^compile  ok: [0-9]+ geoms, [0-9]+ bodies; resting contacts [0-9]+ of the [0-9]+" \
+            "^demo     ok \(world seed 0\): achieved" "^  4dof +1 .*\| ok +\| ok +\| ok$" "^summary: 1 of 1 placements pass$"; do
+  grep -Eq "$line" "$WORK/check.log" || fail "task check printed no '$line': $(cat "$WORK/check.log")"
+done
+if "$ODIL" task check --task-file "$WORK/too_high.yaml" --conditions 4dof --placements 1 --demo-seeds 1 \
+  > "$WORK/check_bad.log" 2>&1; then
+  fail "task check passed a task whose demo does not achieve it"
+fi
+grep -q "^demo     FAILED (world seed 0): not achieved: above(tray)" "$WORK/check_bad.log" ||
+  fail "task check did not give the predicate's verdict: $(cat "$WORK/check_bad.log")"
 echo ok

@@ -187,4 +187,8 @@ std::unique_ptr<servo::VisualServo> MakeServo(const servo::BottleneckViews& view
                                               const kinematics::ArmModel& model,
                                               const TrialOptions& options);
 
+/// The collision model's options the trial's adaptation uses (and `odil task check` with it):
+/// 2 mm of padding, not the planner's default 5 mm (trial.cc says why).
+planning::CollisionModelOptions AdaptCollisionOptions();
+
 }  // namespace odil::trial
