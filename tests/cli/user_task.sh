@@ -36,6 +36,32 @@ grep -q "NOT achieved" "$WORK/d3.log" || fail "--keep-failed did not say the pre
 [ -s "$WORK/d3/demo.yaml" ] || fail "--keep-failed wrote no demo"
 grep -q "task predicate on the demo: achieved" "$WORK/demo.log" || fail "the good demo's verdict is missing"
 
+# The fourth paradigm (issue 23): docs/examples/tidy_blocks, Rearrange-Rearrange. Both arms pick
+# (key poses in the objects' frame, moved by dX_RO) and place in R, one after the other.
+TIDY="$(cd "$(dirname "$0")/../../docs/examples/tidy_blocks" && pwd)/tidy_blocks.yaml"
+"$ODIL" demo --task-file "$TIDY" --out "$WORK/tidy_demo" --quiet > "$WORK/tidy_demo.log"
+grep -q "paradigm: rearrange-rearrange" "$WORK/tidy_demo/demo.yaml" || fail "the demo is not rearrange-rearrange"
+grep -Eq "^  left  rearrange .*key poses" "$WORK/tidy_demo.log" && grep -Eq "^  right rearrange .*key poses" "$WORK/tidy_demo.log" ||
+  fail "both arms should rearrange: $(cat "$WORK/tidy_demo.log")"
+"$ODIL" run --demo "$WORK/tidy_demo" --task-file "$TIDY" --out "$WORK/tidy_run" --seed 2 --quiet > /dev/null || true
+python3 - "$WORK/tidy_run/result.json" <<'PY'
+import json, sys
+r = json.load(open(sys.argv[1]))
+assert r['task'] == 'tidy_blocks' and r['complete'], r
+assert r['success'], (r['failure_stage'], r['failure_reason'])
+phases = r['adaptation']['phases']
+picks = [p for p in phases if 'object frame, moved by dX_RO' in p['description']]
+places = [p for p in phases if p['primitive'] == 'rearrange' and 'robot frame' in p['description']]
+assert {p['arm'] for p in picks} == {'left', 'right'}, picks
+assert {p['arm'] for p in places} == {'left', 'right'}, [p['description'] for p in phases]
+# Serialised: one arm's rearrange ends before the other's begins.
+ends = {arm: max(p['t_end_s'] for p in phases if p['arm'] == arm and p['primitive'] == 'rearrange') for arm in ('left', 'right')}
+begins = {arm: min(p['t_begin_s'] for p in phases if p['arm'] == arm and p['primitive'] == 'rearrange') for arm in ('left', 'right')}
+first, second = sorted(('left', 'right'), key=lambda a: begins[a])
+assert ends[first] <= begins[second] + 1e-9, (begins, ends)
+print('rearrange-rearrange ok: servo %.2f mm, %s then %s' % (r['servo']['final_error_mm'], first, second))
+PY
+
 # odil task check (issue 23): the user's task passes; the one asking for 50 cm fails at the
 # demonstrator's verdict, with exit code 1.
 "$ODIL" task check --task-file "$EXAMPLE/lift_tray.yaml" --conditions 4dof --placements 1 \
