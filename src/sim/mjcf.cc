@@ -1,9 +1,9 @@
 #include "odil/sim/mjcf.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cstring>
 #include <iomanip>
-#include <regex>
 #include <sstream>
 
 #include "odil/sim/mujoco_conversions.h"
@@ -170,6 +170,22 @@ void WriteArm(const robot::ArmDescription& arm, const MjcfOptions& opt, std::ost
     indent.resize(indent.size() - 2);
     body << indent << "</body>\n";
   }
+}
+
+// The number after the first "line" (as in "line 132" or "line = 134"), or 0. A plain scan: GCC
+// 12 under -fsanitize warns (maybe-uninitialized) inside std::regex's own code.
+int FirstLineNumber(const std::string& text) {
+  for (std::size_t at = text.find("line"); at != std::string::npos; at = text.find("line", at + 1)) {
+    std::size_t i = at + 4;
+    while (i < text.size() && (text[i] == ' ' || text[i] == '=')) ++i;
+    int value = 0, digits = 0;
+    while (i < text.size() && digits < 9 && std::isdigit(static_cast<unsigned char>(text[i]))) {
+      value = 10 * value + (text[i++] - '0');
+      ++digits;
+    }
+    if (digits > 0) return value;
+  }
+  return 0;
 }
 
 // Lines ended so far in `text` (the 1-based number of the line being written, minus one).
@@ -342,10 +358,7 @@ std::string CompileErrorMessage(const GeneratedModel& model, const std::string& 
   for (const char* prefix : {"XML Error: ", "Error: "}) {
     if (what.rfind(prefix, 0) == 0) what = what.substr(std::strlen(prefix));
   }
-  static const std::regex kLine(R"(line\s*=?\s*([0-9]{1,9}))");
-  std::smatch match;
-  int line = 0;
-  if (std::regex_search(mujoco_error, match, kLine)) line = std::stoi(match[1].str());
+  const int line = FirstLineNumber(mujoco_error);
   const std::string where = line > 0 ? model.DescribeLine(line) : "";
   if (!where.empty()) return where + " does not compile in MuJoCo: " + what;
   return "the generated MuJoCo model does not compile: " + what +
