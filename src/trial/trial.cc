@@ -333,12 +333,17 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
   // The evaluator watches what the hands hold from here on (task `holds:`): a loss stops the
   // trial at once with cause "dropped" instead of servoing and replaying an empty hand.
   tasks::HoldWatch hold_watch(*world, task);
-  if (!hold_watch.lost().empty()) {
+  // A lost object fails with its own cause, not a servo or task one (checked here, after the
+  // servo and after the replay).
+  auto dropped = [&] {
+    if (hold_watch.lost().empty()) return false;
     result.failure_stage = "dropped";
     result.failure_reason = hold_watch.lost();
+    say("dropped: " + result.failure_reason);
     result.wall_s = SecondsSince(wall_start);
-    return result;
-  }
+    return true;
+  };
+  if (dropped()) return result;
   const robot::Arm arm = task.servo_arm;
   // Where the TCP truly was at the demo's bottleneck: demo.X_RB is the controller's forward
   // kinematics of the readings, which the robot's kinematic errors (reality.robot) put off by
@@ -454,15 +459,6 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
       return false;
     }
     say(result.failure_stage + " failed: " + result.failure_reason);
-    result.wall_s = SecondsSince(wall_start);
-    return true;
-  };
-  // A dropped object (the evaluator's watch) stopped the servo: its own cause, not a servo one.
-  auto dropped = [&] {
-    if (hold_watch.lost().empty()) return false;
-    result.failure_stage = "dropped";
-    result.failure_reason = hold_watch.lost();
-    say("dropped: " + result.failure_reason);
     result.wall_s = SecondsSince(wall_start);
     return true;
   };
