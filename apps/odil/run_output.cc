@@ -115,14 +115,31 @@ void WriteReport(const std::filesystem::path& path, const demo::Demonstration& d
   in.controller = trial::ToString(r.method);
   in.bottleneck_global = {demo.global.frame.rgb, demo.global.mask};
   in.bottleneck_wrist = {demo.wrist.frame.rgb, demo.wrist.mask};
+  auto matches = [](const servo::PixelPairs& pairs) {
+    return report::PixelMatches{pairs.bottleneck_px, pairs.live_px};
+  };
   for (const trial::KeyFrame& k : r.key_frames) {
-    if (k.label == "global_final") in.final_global.rgb = k.rgb;
-    if (k.label == "wrist_final") in.final_wrist.rgb = k.rgb;
+    if (k.label == "global_final") {
+      in.final_global.rgb = k.rgb;
+      in.global_matches = matches(k.pairs);
+    }
+    if (k.label == "wrist_final") {
+      in.final_wrist.rgb = k.rgb;
+      in.wrist_matches = matches(k.pairs);
+    }
   }
   for (const trial::StageFrame& f : r.stage_frames) {
     char label[96];
     std::snprintf(label, sizeof(label), "%s (t = %.1f s)", f.label.c_str(), f.t_s);
-    in.stage_frames.push_back({label, f.global_rgb, f.wrist_rgb});
+    // A frame read more than half a period before the key frame is an older one: say when.
+    auto note = [&](double frame_t_s) {
+      if (!std::isfinite(frame_t_s) || f.t_s - frame_t_s < 0.05) return std::string();
+      char text[48];
+      std::snprintf(text, sizeof(text), "frame of t = %.1f s", frame_t_s);
+      return std::string(text);
+    };
+    in.stage_frames.push_back({label, f.global_rgb, f.wrist_rgb, matches(f.global_pairs),
+                               matches(f.wrist_pairs), note(f.global_t_s), note(f.wrist_t_s)});
   }
   in.steps = r.servo.steps;
   in.stages = r.servo.stages;

@@ -73,6 +73,25 @@ cv::Mat DrawMatches(const cv::Mat& left, const cv::Mat& right,
   return out;
 }
 
+cv::Mat DrawShifts(const cv::Mat& live, const std::vector<cv::Point2f>& live_px,
+                   const std::vector<cv::Point2f>& bottleneck_px, int max_lines) {
+  ODIL_CHECK(live_px.size() == bottleneck_px.size(),
+             "DrawShifts: live_px and bottleneck_px differ in size");
+  ODIL_CHECK(!live.empty(), "DrawShifts: empty image");
+  cv::Mat out = ToRgb(live);
+  const std::size_t n = live_px.size();
+  const std::size_t shown =
+      std::min<std::size_t>(n, static_cast<std::size_t>(std::max(0, max_lines)));
+  const int thickness = std::max(1, out.rows / 160);
+  for (std::size_t k = 0; k < shown; ++k) {
+    const std::size_t i = k * n / shown;
+    const cv::Scalar color = PairColor(i);
+    cv::line(out, live_px[i], bottleneck_px[i], color, thickness, cv::LINE_AA);
+    cv::circle(out, live_px[i], thickness + 1, color, cv::FILLED, cv::LINE_AA);
+  }
+  return out;
+}
+
 cv::Mat LabelImage(const cv::Mat& rgb, const std::vector<std::string>& lines) {
   cv::Mat out = ToRgb(rgb);
   if (lines.empty()) return out;

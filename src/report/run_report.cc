@@ -59,8 +59,11 @@ void AddCameraSection(HtmlReport& report, const char* camera, const CameraView& 
                      options);
   if (!matches.bottleneck_px.empty() && !a.empty() && !b.empty()) {
     const cv::Mat drawn = DrawMatches(a, b, matches.bottleneck_px, matches.final_px);
-    report.AddImage({drawn, std::to_string(matches.bottleneck_px.size()) +
-                                " inlier matches, bottleneck (left) to final (right)"},
+    const std::string what = std::string(camera) == "global"
+                                 ? " correspondences of the global registration shown"
+                                 : " of the servo's matches shown";
+    report.AddImage({drawn, std::to_string(matches.bottleneck_px.size()) + what +
+                                ", bottleneck (left) to final (right)"},
                     options);
   }
 }
@@ -72,14 +75,27 @@ void AddKeyFrameStrips(HtmlReport& report, const RunReportInputs& in) {
   report.AddHeading("Key frames");
   report.AddParagraph(
       "What each camera saw when a servo stage began, when the servo ended and after the "
-      "replay (the video, run.mp4 with --video, has every step).");
+      "replay (the video, run.mp4 with --video, has every step). Where the servo matched a "
+      "frame against the bottleneck image, each match is a dot where the point is now with a "
+      "line to where it was at the bottleneck: on the wrist camera what is left to servo away, "
+      "on the global camera the object's motion as the registration found it.");
   ImageOptions small = in.image_options;
   small.max_width_px = std::max(160, in.image_options.max_width_px / 3);
   for (const bool wrist : {false, true}) {
     std::vector<CaptionedImage> row;
     for (const RunReportInputs::KeyFrames& k : in.stage_frames) {
       const cv::Mat& rgb = wrist ? k.wrist_rgb : k.global_rgb;
-      if (!rgb.empty()) row.push_back({rgb, (wrist ? "wrist, " : "global, ") + k.label});
+      if (rgb.empty()) continue;
+      const PixelMatches& m = wrist ? k.wrist_matches : k.global_matches;
+      std::string caption = (wrist ? "wrist, " : "global, ") + k.label;
+      const std::string& note = wrist ? k.wrist_note : k.global_note;
+      if (!note.empty()) caption += ", " + note;
+      if (m.bottleneck_px.empty()) {
+        row.push_back({rgb, caption});
+      } else {
+        caption += ", " + std::to_string(m.bottleneck_px.size()) + " matches shown";
+        row.push_back({DrawShifts(rgb, m.final_px, m.bottleneck_px), caption});
+      }
     }
     if (!row.empty()) report.AddImageRow(row, small);
   }
@@ -141,6 +157,15 @@ HtmlReport BuildRunReport(const RunReportInputs& in) {
       throw std::invalid_argument(std::string("BuildRunReport: ") +
                                   (m == &in.wrist_matches ? "wrist" : "global") +
                                   "_matches: bottleneck_px and final_px differ in length");
+    }
+  }
+  for (const RunReportInputs::KeyFrames& k : in.stage_frames) {
+    for (const PixelMatches* m : {&k.global_matches, &k.wrist_matches}) {
+      if (m->bottleneck_px.size() != m->final_px.size()) {
+        throw std::invalid_argument("BuildRunReport: key frame '" + k.label + "', " +
+                                    (m == &k.wrist_matches ? "wrist" : "global") +
+                                    " matches: bottleneck_px and final_px differ in length");
+      }
     }
   }
 

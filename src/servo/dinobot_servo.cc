@@ -187,6 +187,7 @@ DinoBotServo::DinoBotServo(BottleneckViews views, const kinematics::ArmModel& se
     if (perception::LiftKeypoint(views_.wrist_frame, px.x, px.y, options_.lifting, &p)) {
       rows.push_back(static_cast<int>(i));
       p_CwB_.push_back(p);
+      bottleneck_px_.push_back(px);
     }
   }
   if (static_cast<int>(rows.size()) < options_.min_correspondences) {
@@ -222,13 +223,17 @@ StepRecord DinoBotServo::Step(const StepInputs& in) {
         MutualNearestNeighbours(bottleneck_descriptors_, dense.descriptors);
     std::vector<LiftedPair> lifted;
     lifted.reserve(mnn.size());
+    std::vector<cv::Point2f> matched_bottleneck_px, matched_live_px;
     for (const DescriptorPair& m : mnn) {
       Eigen::Vector3d p_Cw;
       const cv::Point2f px = FullResolution(dense.pixels[m.index_b], options_.image_scale);
       if (perception::LiftKeypoint(live, px.x, px.y, options_.lifting, &p_Cw)) {
         lifted.push_back({p_CwB_[m.index_a], p_Cw, m.distance});
+        matched_bottleneck_px.push_back(bottleneck_px_[m.index_a]);
+        matched_live_px.push_back(px);
       }
     }
+    record.wrist_pairs = SubsamplePairs(matched_bottleneck_px, matched_live_px);
     record.wrist_matches = static_cast<int>(mnn.size());
     record.wrist_inliers = std::min<int>(options_.num_correspondences, lifted.size());
     std::optional<Pose> X_CwCwB;

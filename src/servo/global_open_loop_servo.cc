@@ -150,6 +150,8 @@ std::optional<Pose> GlobalOpenLoopServo::GlobalPrior(const StepInputs& in, StepR
     record->event = "global registration refused: " + registration.message;
     return std::nullopt;
   }
+  record->global_pairs = RegistrationPixelPairs(views_.global_frame, views_.global_mask,
+                                                registration.dX_CgO, in.global->intrinsics);
   // Eq. (2), then the same 4-DoF constraint as ODIL's stage 1.
   const Pose X_RBt =
       perception::BottleneckPriorFromGlobal(in.X_RCg, registration.dX_CgO, views_.X_RB);

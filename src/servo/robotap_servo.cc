@@ -345,6 +345,12 @@ StepRecord RoboTapServo::Step(const StepInputs& in) {
   }
   record.wrist_matches = static_cast<int>(live_px_.size());
   record.wrist_inliers = static_cast<int>(points.size());
+  {
+    std::vector<cv::Point2f> target_px;
+    target_px.reserve(live_px_.size());
+    for (const int i : target_) target_px.push_back(bottleneck_features_.keypoints[i].pt);
+    record.wrist_pairs = SubsamplePairs(target_px, live_px_);
+  }
   const double mean_px = live_px_.empty() ? 0.0 : sum_px / static_cast<double>(live_px_.size());
   // The controller's error in metres: the mean |s − s*| scaled by the mean depth (the lateral
   // offset it corresponds to); convergence itself is judged in pixels.

@@ -303,6 +303,7 @@ std::optional<Pose> ThreeStageServo::GlobalPrior(const StepInputs& in, StepRecor
   };
   // The accepted result with the best selection score whose prior was not rejected before.
   std::optional<Pose> best_prior;
+  const perception::RegistrationResult* best_result = nullptr;
   double best_score = -std::numeric_limits<double>::infinity();
   int skipped = 0;
   for (const perception::CandidateRegistration& c : all) {
@@ -316,10 +317,13 @@ std::optional<Pose> ThreeStageServo::GlobalPrior(const StepInputs& in, StepRecor
     if (score > best_score) {
       best_score = score;
       best_prior = X_RBt;
+      best_result = &c.result;
     }
   }
   if (best_prior) {
     prior_tentative_ = false;
+    record->global_pairs = RegistrationPixelPairs(views_.global_frame, views_.global_mask,
+                                                  best_result->dX_CgO, in.global->intrinsics);
     return best_prior;
   }
   // Every candidate refused by the gates (or already rejected by the wrist camera): the best
@@ -366,6 +370,8 @@ std::optional<Pose> ThreeStageServo::GlobalPrior(const StepInputs& in, StepRecor
     }
     if (pick != nullptr) {
       prior_tentative_ = true;
+      record->global_pairs = RegistrationPixelPairs(views_.global_frame, views_.global_mask,
+                                                    pick->result.dX_CgO, in.global->intrinsics);
       record->event = Format("stage 1: tentative prior (fitness %.2f, NCC %.2f; refused: ",
                              pick->result.fitness, pick->result.color_ncc) +
                       why + "), for the wrist camera to verify";
@@ -385,6 +391,8 @@ std::optional<perception::WristEstimate> ThreeStageServo::WristEstimate(const St
   record->wrist_ms += WallMs(start);
   record->wrist_matches = estimate.num_unidirectional;
   record->wrist_inliers = estimate.num_inliers;
+  record->wrist_pairs =
+      SubsamplePairs(estimate.inlier_pixels_bottleneck, estimate.inlier_pixels_live);
   if (!estimate.ok()) {
     wrist_roi_ = cv::Rect();
     return std::nullopt;
@@ -489,6 +497,7 @@ void ThreeStageServo::Stage3(const StepInputs& in, const Pose& X_RE, StepRecord*
   record->wrist_ms += WallMs(start);
   record->wrist_matches = h.num_unidirectional;
   record->wrist_inliers = h.num_inliers;
+  record->wrist_pairs = SubsamplePairs(h.inlier_pixels_bottleneck, h.inlier_pixels_live);
   std::string refusal;
   if (!h.ok()) {
     refusal = h.message;

@@ -393,14 +393,25 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
   run_options.stop = &stop_servo;
   servo::Stage last_stage = servo::Stage::kFailed;
   cv::Mat last_global, last_wrist;
+  servo::PixelPairs last_global_pairs, last_wrist_pairs;              // What was matched on them.
+  double last_global_t_s = std::numeric_limits<double>::quiet_NaN();  // When they were read.
+  double last_wrist_t_s = std::numeric_limits<double>::quiet_NaN();
   run_options.on_step = [&](const servo::StepRecord& record, const camera::RgbdFrame* g,
                             const camera::RgbdFrame* w) {
     if (!hold_watch.Check(*world, "during the servo").empty() ||
         (options.stop != nullptr && options.stop->load())) {
       stop_servo.store(true);
     }
-    if (g != nullptr) last_global = g->rgb;
-    if (w != nullptr) last_wrist = w->rgb;
+    if (g != nullptr) {
+      last_global = g->rgb;
+      last_global_pairs = record.global_pairs;
+      last_global_t_s = record.t_s;
+    }
+    if (w != nullptr) {
+      last_wrist = w->rgb;
+      last_wrist_pairs = record.wrist_pairs;
+      last_wrist_t_s = record.t_s;
+    }
     if (record.stage != last_stage) {
       say(std::string(servo::ToString(record.stage)) + " at " +
           std::to_string(record.t_s).substr(0, 5) + " s" +
@@ -409,7 +420,8 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
       const std::string stage = servo::ToString(record.stage);
       result.stage_frames.push_back(
           {record.stage == servo::Stage::kConverged ? stage : stage + " begins", record.t_s,
-           last_global.clone(), last_wrist.clone()});
+           last_global.clone(), last_wrist.clone(), last_global_pairs, last_wrist_pairs,
+           last_global_t_s, last_wrist_t_s});
     }
     if (options.on_status) {
       TrialStatus status;
@@ -439,11 +451,16 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
   result.servo_error_m = geometry::TranslationDistance(X_RE_true, X_RBt_true);
   result.servo_error_rad = geometry::RotationDistance(X_RE_true, X_RBt_true);
   if (!result.servo.converged) {  // Else the "converged" frame is the servo's end.
-    result.stage_frames.push_back(
-        {"servo ends", world->time_s(), last_global.clone(), last_wrist.clone()});
+    result.stage_frames.push_back({"servo ends", world->time_s(), last_global.clone(),
+                                   last_wrist.clone(), last_global_pairs, last_wrist_pairs,
+                                   last_global_t_s, last_wrist_t_s});
   }
-  if (!last_global.empty()) result.key_frames.push_back({"global_final", last_global.clone()});
-  if (!last_wrist.empty()) result.key_frames.push_back({"wrist_final", last_wrist.clone()});
+  if (!last_global.empty()) {
+    result.key_frames.push_back({"global_final", last_global.clone(), last_global_pairs});
+  }
+  if (!last_wrist.empty()) {
+    result.key_frames.push_back({"wrist_final", last_wrist.clone(), last_wrist_pairs});
+  }
   // A broken simulation is not a result of the method (issue 20: every MuJoCo warning fails
   // the trial with cause physics, never as a servo or task failure). Checked after the servo
   // and after the replay.
@@ -539,9 +556,15 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
   }
   {
     sim::Capture final_global = world->CaptureCamera(kGlobalCamera, false);
-    result.key_frames.push_back({"global_after_task", final_global.frame.rgb});
-    result.stage_frames.push_back({"after the replay", world->time_s(), final_global.frame.rgb,
-                                   world->CaptureCamera(kWristCamera, false).frame.rgb});
+    result.key_frames.push_back({"global_after_task", final_global.frame.rgb, {}});
+    result.stage_frames.push_back({"after the replay",
+                                   world->time_s(),
+                                   final_global.frame.rgb,
+                                   world->CaptureCamera(kWristCamera, false).frame.rgb,
+                                   {},
+                                   {},
+                                   world->time_s(),
+                                   world->time_s()});
   }
   say(result.success ? "task succeeded" : "task failed: " + result.failure_reason);
   result.wall_s = SecondsSince(wall_start);

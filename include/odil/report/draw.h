@@ -31,6 +31,15 @@ cv::Mat DrawMatches(const cv::Mat& left, const cv::Mat& right,
                     const std::vector<cv::Point2f>& left_px,
                     const std::vector<cv::Point2f>& right_px, const MatchDrawOptions& options = {});
 
+/// `live` with, for each pair, a dot where a matched point is in this image (live_px[i]) and a
+/// line to where it was in the bottleneck image of the same camera (bottleneck_px[i]): what is
+/// left to servo away on the wrist camera, the object's motion on the global one. At
+/// convergence the lines shrink to dots. Drawn rows / 160 px thick, so that they stay visible
+/// in a strip scaled to a third; at most max_lines pairs, evenly subsampled. The lists must
+/// have the same length; a grey (CV_8UC1) image is converted.
+cv::Mat DrawShifts(const cv::Mat& live, const std::vector<cv::Point2f>& live_px,
+                   const std::vector<cv::Point2f>& bottleneck_px, int max_lines = 80);
+
 /// `rgb` with `lines` of text (e.g. the stage name and the time) in the top-left corner on a
 /// dark translucent box, scaled with the image height so it stays readable after downscaling.
 /// ASCII only (OpenCV's Hershey fonts).

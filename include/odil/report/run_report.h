@@ -50,6 +50,12 @@ struct RunReportInputs {
     std::string label;
     cv::Mat global_rgb;
     cv::Mat wrist_rgb;
+    /// What the servo matched on each frame (drawn with DrawShifts); may be empty.
+    PixelMatches global_matches;
+    PixelMatches wrist_matches;
+    /// Appended to one camera's caption, e.g. "frame of t = 5.1 s" when it shows an older frame.
+    std::string global_note;
+    std::string wrist_note;
   };
   std::vector<KeyFrames> stage_frames;
 

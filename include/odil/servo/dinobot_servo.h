@@ -162,6 +162,7 @@ class DinoBotServo final : public VisualServo {
   kinematics::DifferentialIk ik_;
   cv::Mat bottleneck_descriptors_;
   std::vector<Eigen::Vector3d> p_CwB_;  ///< Parallel to bottleneck_descriptors_ rows.
+  std::vector<cv::Point2f> bottleneck_px_;  ///< The same cells' full-resolution pixels.
 
   Stage stage_ = Stage::kStage1;
   std::string failure_reason_;

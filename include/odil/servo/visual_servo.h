@@ -9,6 +9,7 @@
 #include "odil/camera/rgbd_frame.h"
 #include "odil/geometry/pose.h"
 #include "odil/robot/types.h"
+#include "odil/servo/pixel_pairs.h"
 
 namespace odil::servo {
 
@@ -49,6 +50,12 @@ struct StepRecord {
   double error_rotation_rad = 0.0;
   int wrist_matches = 0;
   int wrist_inliers = 0;
+  /// What this step matched, for reports (a few dozen pairs, SubsamplePairs): the wrist
+  /// camera's inliers against the bottleneck image, and the global camera's registration as
+  /// correspondences (RegistrationPixelPairs). Empty when that camera's frame was not matched or
+  /// the controller has no such pairs.
+  PixelPairs wrist_pairs;
+  PixelPairs global_pairs;
   bool used_global = false;
   bool used_wrist = false;
   double compute_ms = 0.0;  ///< Wall time of this Step (perception + control).

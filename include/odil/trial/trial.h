@@ -12,6 +12,7 @@
 #include <atomic>
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <string>
@@ -105,6 +106,9 @@ double ServoTimeout(const TrialOptions& options);
 struct KeyFrame {
   std::string label;  ///< "global_final", "wrist_final", ...
   cv::Mat rgb;        ///< CV_8UC3, RGB order.
+  /// What the servo matched on this frame against the bottleneck image (StepRecord); empty
+  /// when nothing was, or for frames after the servo.
+  servo::PixelPairs pairs;
 };
 
 /// Both cameras when something began or ended (a servo stage, the replay), for the report's
@@ -114,6 +118,14 @@ struct StageFrame {
   double t_s = 0.0;   ///< Robot time.
   cv::Mat global_rgb;
   cv::Mat wrist_rgb;
+  /// What the step that read each frame matched on it (StepRecord); empty when it matched
+  /// nothing there (a frame only carried over, or after the servo).
+  servo::PixelPairs global_pairs;
+  servo::PixelPairs wrist_pairs;
+  /// When each frame was read (robot time): a camera read only now and then (ODIL's global
+  /// camera after stage 1) shows an older frame than t_s. NaN where the image is empty.
+  double global_t_s = std::numeric_limits<double>::quiet_NaN();
+  double wrist_t_s = std::numeric_limits<double>::quiet_NaN();
 };
 
 /// Per-step frames for the video: both cameras at one step.

@@ -34,6 +34,39 @@ TEST(OverlayMask, TintsOnlyTheMaskedPixels) {
   EXPECT_EQ(rgb.at<cv::Vec3b>(55, 70), cv::Vec3b(100, 100, 100));
 }
 
+// Issue 23's key-frame strips: a dot where the point is now, a line to where it was.
+TEST(DrawShifts, DrawsADotAtTheLivePixelAndALineToTheBottleneckPixel) {
+  const cv::Mat live = Grey(160, 200, 0);
+  const cv::Mat out = DrawShifts(live, {cv::Point2f(30, 80)}, {cv::Point2f(170, 80)});
+  ASSERT_EQ(out.size(), live.size());
+  ASSERT_EQ(out.type(), CV_8UC3);
+  auto lit = [&](int x, int y) { return cv::norm(out.at<cv::Vec3b>(y, x)) > 100.0; };
+  EXPECT_TRUE(lit(30, 80));   // The dot.
+  EXPECT_TRUE(lit(100, 80));  // On the line.
+  EXPECT_TRUE(lit(170, 80));  // Its end.
+  EXPECT_FALSE(lit(100, 20));
+  EXPECT_FALSE(lit(10, 80));  // Beyond the dot's radius (rows / 160 + 1 = 2 px).
+  EXPECT_EQ(cv::countNonZero(live.reshape(1)), 0);  // The input is not modified.
+  // The dot is bigger than the line is thick: the live end is told from the bottleneck end.
+  const cv::Mat out_big =
+      DrawShifts(Grey(480, 640, 0), {cv::Point2f(100, 240)}, {cv::Point2f(500, 240)});
+  auto lit_big = [&](int x, int y) { return cv::norm(out_big.at<cv::Vec3b>(y, x)) > 100.0; };
+  EXPECT_TRUE(lit_big(100, 243));   // 3 px below the dot's centre: inside the dot (r = 4).
+  EXPECT_FALSE(lit_big(300, 243));  // 3 px below the line: outside it (3 px thick).
+}
+
+TEST(DrawShifts, DrawsAtMostMaxLinesPairs) {
+  std::vector<cv::Point2f> live_px, bottleneck_px;
+  for (int i = 0; i < 10; ++i) {
+    live_px.emplace_back(10.0f + 20.0f * i, 20.0f);
+    bottleneck_px.emplace_back(10.0f + 20.0f * i, 20.0f);
+  }
+  const cv::Mat out = DrawShifts(Grey(40, 220, 0), live_px, bottleneck_px, 5);
+  int dots = 0;
+  for (const cv::Point2f& p : live_px) dots += cv::norm(out.at<cv::Vec3b>(20, p.x)) > 100.0;
+  EXPECT_EQ(dots, 5);
+}
+
 TEST(DrawMatches, PlacesImagesSideBySideAndJoinsPairs) {
   const cv::Mat left = Grey(100, 120, 0), right = Grey(80, 90, 0);
   MatchDrawOptions options;

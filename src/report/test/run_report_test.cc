@@ -52,7 +52,7 @@ TEST(RunReport, HasEverySection) {
             std::string::npos);
   EXPECT_NE(html.find("1.73 mm"), std::string::npos);
   EXPECT_NE(html.find("0.62 deg"), std::string::npos);
-  EXPECT_NE(html.find("40 inlier matches"), std::string::npos);
+  EXPECT_NE(html.find("40 of the servo&#39;s matches shown"), std::string::npos);
   EXPECT_NE(html.find("100 ms budget"), std::string::npos);
   EXPECT_NE(html.find("href=\"run.mp4\""), std::string::npos);
   EXPECT_NE(html.find("stage 2 -&gt; stage 3 &amp; &lt;homography&gt; ok"), std::string::npos);
@@ -68,9 +68,9 @@ TEST(RunReport, KeyFramesAreAStripPerCamera) {
   const int without = BuildRunReport(in).image_count();
   const cv::Mat global(48, 64, CV_8UC3, cv::Scalar(10, 120, 200));
   const cv::Mat wrist(30, 40, CV_8UC3, cv::Scalar(200, 40, 10));
-  in.stage_frames = {{"stage1 begins (t = 1.1 s)", global, cv::Mat()},
-                     {"stage2 begins (t = 3.4 s)", global, wrist},
-                     {"after the replay (t = 30.1 s)", global, wrist}};
+  in.stage_frames = {{"stage1 begins (t = 1.1 s)", global, cv::Mat(), {}, {}, "", ""},
+                     {"stage2 begins (t = 3.4 s)", global, wrist, {}, {}, "", ""},
+                     {"after the replay (t = 30.1 s)", global, wrist, {}, {}, "", ""}};
   const HtmlReport report = BuildRunReport(in);
   EXPECT_EQ(report.image_count(), without + 3 + 2);
   const std::string html = report.ToHtml();
@@ -78,6 +78,30 @@ TEST(RunReport, KeyFramesAreAStripPerCamera) {
   EXPECT_NE(html.find("global, stage1 begins (t = 1.1 s)"), std::string::npos);
   EXPECT_NE(html.find("wrist, after the replay (t = 30.1 s)"), std::string::npos);
   EXPECT_EQ(html.find("wrist, stage1 begins"), std::string::npos);
+}
+
+// Issue 23: the key frames show the matches the servo made on them, with their number.
+TEST(RunReport, KeyFramesDrawTheServosMatches) {
+  RunReportInputs in = sample::SampleRun(false);
+  const cv::Mat global(48, 64, CV_8UC3, cv::Scalar(0, 0, 0));
+  const cv::Mat wrist(30, 40, CV_8UC3, cv::Scalar(0, 0, 0));
+  PixelMatches wrist_matches{{{5, 5}, {30, 20}}, {{10, 8}, {25, 20}}};
+  in.stage_frames = {
+      {"stage1 begins (t = 1.1 s)", global, cv::Mat(), {}, {}, "", ""},
+      {"stage2 begins (t = 3.4 s)", global, wrist, {}, wrist_matches, "frame of t = 3.0 s", ""}};
+  const std::string html = BuildRunReport(in).ToHtml();
+  EXPECT_NE(html.find("wrist, stage2 begins (t = 3.4 s), 2 matches shown"), std::string::npos);
+  // No matches on the global frame; its note says it is older than the key frame.
+  EXPECT_NE(html.find("global, stage2 begins (t = 3.4 s), frame of t = 3.0 s<"), std::string::npos);
+  in.stage_frames[1].wrist_matches.final_px.pop_back();
+  try {
+    (void)BuildRunReport(in);
+    ADD_FAILURE() << "matches of different lengths were accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("key frame 'stage2 begins (t = 3.4 s)', wrist"),
+              std::string::npos)
+        << e.what();
+  }
 }
 
 TEST(RunReport, PlotsOnePointPerStepAndGapsWhereUnmeasured) {

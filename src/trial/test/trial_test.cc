@@ -64,6 +64,36 @@ TEST(Trial, InsertPencilEndToEnd) {
   // tolerance), so the servo must end well inside that.
   EXPECT_LT(r.servo_error_m, 0.002);
 
+  // The key frames carry what the servo matched on them (the report draws it, issue 23): the
+  // registration's correspondences on the global frame, the wrist inliers from stage 2 on. At
+  // convergence a wrist feature sits within a few pixels of where it was at the bottleneck.
+  auto mean_shift_px = [](const servo::PixelPairs& p) {
+    double sum = 0.0;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      sum += cv::norm(p.live_px[i] - p.bottleneck_px[i]);
+    }
+    return sum / static_cast<double>(p.size());
+  };
+  const StageFrame* stage2 = nullptr;
+  const StageFrame* converged = nullptr;
+  for (const StageFrame& f : r.stage_frames) {
+    if (f.label == "stage2 begins" && stage2 == nullptr) stage2 = &f;
+    if (f.label == "converged") converged = &f;
+  }
+  ASSERT_NE(stage2, nullptr);
+  ASSERT_NE(converged, nullptr);
+  EXPECT_FALSE(stage2->global_pairs.empty());
+  ASSERT_FALSE(stage2->wrist_pairs.empty());
+  ASSERT_FALSE(converged->wrist_pairs.empty());
+  for (const cv::Point2f& px : converged->wrist_pairs.live_px) {
+    EXPECT_TRUE(px.x >= 0 && px.y >= 0 && px.x < converged->wrist_rgb.cols &&
+                px.y < converged->wrist_rgb.rows);
+  }
+  std::printf("  mean wrist shift: %.1f px at stage 2's start, %.1f px at convergence\n",
+              mean_shift_px(stage2->wrist_pairs), mean_shift_px(converged->wrist_pairs));
+  EXPECT_LT(mean_shift_px(converged->wrist_pairs), 5.0);
+  EXPECT_GT(mean_shift_px(stage2->wrist_pairs), mean_shift_px(converged->wrist_pairs));
+
   // The hold watch stops a trial at once (issue 23, `holds:`): with a 10 um slip bound the
   // pencil's first movement in the grasp (0.05 mm in the first servo step, measured) counts as
   // lost, and the trial ends with cause "dropped" instead of servoing an empty hand.
