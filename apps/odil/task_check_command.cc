@@ -5,7 +5,8 @@
 //   3. run the demonstrator (on --demo-seeds world seeds: sensor noise and calibration draws)
 //      and evaluate the task's success predicate on each demonstration;
 //   4. for test placements of each condition: whether the servo arm reaches the test
-//      bottleneck, whether the demonstration adapts to the object's true motion (Eq. 1: IK,
+//      bottleneck and stands there clear of everything (MuJoCo's contacts, carrying what it
+//      holds), whether the demonstration adapts to the object's true motion (Eq. 1: IK,
 //      joint limits and the collision model, for which arm and when), and whether the
 //      demonstrator's own script performs the task there.
 // Step 4 uses ground truth (the true motion, a perfect servo): it checks the task and the robot,
@@ -59,6 +60,39 @@ std::string Demonstrate(sim::World& world, const tasks::TaskSpec& task, std::uin
   return outcome.success ? "" : "not achieved: " + outcome.reason;
 }
 
+/// The servo arm put at the test bottleneck (joints q_rad, as the robot reads them) in the
+/// trial's start state at `placement`, carrying what it holds: "ok" if it touches nothing, else
+/// the deepest contact. A kinematic check (no physics step): the servo must be able to stand
+/// there, whatever way it took.
+std::string BottleneckContacts(const tasks::TaskSpec& task, tasks::TestPlacement placement,
+                               const sim::WorldOptions& world_options,
+                               const robot::ArmJoints& q_rad) {
+  const robot::Arm arm = task.servo_arm;
+  Pose X_RO_demo_world;
+  std::unique_ptr<sim::World> world =
+      tasks::MakeTestWorld(task, &placement, world_options, &X_RO_demo_world);
+  std::vector<std::string> carried;
+  std::vector<Pose> X_EO;  // Each carried object in the TCP frame, kept as the arm moves.
+  for (const tasks::HeldObject& h : task.holds) {
+    if (h.arm != arm) continue;
+    carried.push_back(h.object);
+    X_EO.push_back(world->TcpPoseInRobot(arm).inverse() * world->ObjectPose(h.object));
+  }
+  world->ResetArm(arm, q_rad);
+  for (std::size_t i = 0; i < carried.size(); ++i) {
+    world->SetObjectPose(carried[i], world->TcpPoseInRobot(arm) * X_EO[i]);
+  }
+  const std::vector<sim::World::ArmContact> contacts = world->ArmContacts(arm, carried);
+  if (contacts.empty()) return "ok";
+  const sim::World::ArmContact& c = contacts.front();
+  char text[192];
+  std::snprintf(
+      text, sizeof(text), "in collision: %s touches %s, %.1f mm deep%s", c.geom.c_str(),
+      c.other_object.empty() ? c.other_geom.c_str() : c.other_object.c_str(), 1e3 * c.depth_m,
+      contacts.size() > 1 ? (" (+" + std::to_string(contacts.size() - 1) + " more)").c_str() : "");
+  return text;
+}
+
 struct PlacementVerdict {
   std::string servo;         ///< "ok" or why the servo arm cannot be at the test bottleneck.
   std::string adapt;         ///< "ok" or the adaptation's status and where it failed.
@@ -81,7 +115,7 @@ PlacementVerdict CheckPlacement(const tasks::TaskSpec& task, const demo::Demonst
   const kinematics::IkResult ik =
       context.ik(arm).Solve(X_RBt, demo.bottleneck_state.q(arm), kinematics::IkOptions{});
   v.servo = ik.ok()
-                ? "ok"
+                ? BottleneckContacts(task, placement, world_options, ik.q)
                 : std::string("bottleneck out of reach (") + kinematics::ToString(ik.status) + ")";
   if (ik.ok()) {
     robot::JointState current = demo.bottleneck_state;

@@ -455,6 +455,43 @@ void World::NoteArmCollision() {
   }
 }
 
+std::vector<World::ArmContact> World::ArmContacts(Arm arm, const std::vector<std::string>& carried,
+                                                  double min_depth_m) const {
+  std::vector<int> carried_index;
+  for (const std::string& name : carried) {
+    const auto index = scene_.FindObject(name);
+    if (!index) throw std::invalid_argument("ArmContacts: '" + name + "' is not a scene object");
+    carried_index.push_back(static_cast<int>(*index));
+  }
+  // A geom of the arm, or of an object it carries.
+  auto ours = [&](int g) {
+    if (geom_arm_[g] == robot::Index(arm)) return true;
+    return std::find(carried_index.begin(), carried_index.end(), geom_to_object_[g]) !=
+           carried_index.end();
+  };
+  auto label = [&](int g) {
+    const char* name = mj_id2name(model_, mjOBJ_GEOM, g);
+    if (name != nullptr) return std::string(name);
+    const char* body = mj_id2name(model_, mjOBJ_BODY, model_->geom_bodyid[g]);
+    return std::string(body != nullptr ? body : "world") + " (geom " + std::to_string(g) + ")";
+  };
+  std::vector<ArmContact> contacts;
+  for (int c = 0; c < data_->ncon; ++c) {
+    const mjContact& contact = data_->contact[c];
+    if (-contact.dist <= min_depth_m) continue;
+    int mine = contact.geom1, other = contact.geom2;
+    if (!ours(mine)) std::swap(mine, other);
+    if (!ours(mine) || ours(other)) continue;  // Neither is ours, or an arm and its own load.
+    const int object = geom_to_object_[other];
+    contacts.push_back({label(mine), label(other),
+                        object >= 0 ? scene_.objects[static_cast<std::size_t>(object)].name : "",
+                        -contact.dist});
+  }
+  std::sort(contacts.begin(), contacts.end(),
+            [](const ArmContact& a, const ArmContact& b) { return a.depth_m > b.depth_m; });
+  return contacts;
+}
+
 void World::NotePhysicsWarnings() {
   if (!physics_problem_.empty()) return;  // The first one is the cause.
   for (int w = 0; w < mjNWARNING; ++w) {

@@ -76,4 +76,21 @@ if "$ODIL" task check --task-file "$WORK/too_high.yaml" --conditions 4dof --plac
 fi
 grep -q "^demo     FAILED (world seed 0): not achieved: above(tray)" "$WORK/check_bad.log" ||
   fail "task check did not give the predicate's verdict: $(cat "$WORK/check_bad.log")"
+# A fixed post where placement 4dof seed 1 puts the test bottleneck (tray 4 deg and (+2.0, +4.7)
+# cm from the demo's, so X_RBt = (0.471, -0.113, 0.200) in R), clear of the demo's own
+# bottleneck 5.6 cm away: the servo arm standing there is in collision, named with the object.
+mkdir -p "$WORK/post_objects"
+printf 'name: post\nmjcf: post.xml\nfree: false\n' > "$WORK/post_objects/post.yaml"
+echo '<geom name="${name}/block" type="box" size="0.012 0.012 0.05" pos="0 0 0.04" contype="2" conaffinity="3"/>' \
+  > "$WORK/post_objects/post.xml"
+sed -e "s|file: objects/tray.yaml|file: $EXAMPLE/objects/tray.yaml|" \
+  -e "s|^task_object: tray|    - {name: post, file: $WORK/post_objects/post.yaml, pose: {xyz: [0.471, -0.113, 0.20]}}\n&|" \
+  "$EXAMPLE/lift_tray.yaml" > "$WORK/post.yaml"
+grep -q "name: post" "$WORK/post.yaml" || fail "the test's edit of the task file did not apply"
+"$ODIL" task check --task-file "$WORK/post.yaml" --conditions 4dof --placements 1 --demo-seeds 1 \
+  > "$WORK/check_post.log" 2>&1 || fail "task check failed on the post task: $(cat "$WORK/check_post.log")"
+grep -Eq "^  4dof +1 .*\| in collision: right/[a-z_0-9]+ touches post, [0-9.]+ mm deep" "$WORK/check_post.log" ||
+  fail "task check did not report the servo arm in collision at the bottleneck: $(cat "$WORK/check_post.log")"
+grep -q "^summary: 0 of 1 placements pass; not: 4dof seed 1$" "$WORK/check_post.log" ||
+  fail "task check's summary did not count the collision: $(cat "$WORK/check_post.log")"
 echo ok

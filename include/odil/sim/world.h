@@ -132,6 +132,21 @@ class World {
   /// evaluator reports it as its own failure cause ("collision").
   const std::string& arm_collision() const { return arm_collision_; }
 
+  /// One contact of an arm, or of what it carries, with the rest of the world.
+  struct ArmContact {
+    std::string geom;          ///< The arm's geom or the carried object's, e.g. "right/link6".
+    std::string other_geom;    ///< What it touches: the other arm, the table, an object's geom.
+    std::string other_object;  ///< That geom's scene object; "" for the table, walls, the arms.
+    double depth_m = 0.0;      ///< Penetration, > 0.
+  };
+  /// The contacts, as of the last mj_forward (e.g. after ResetArm), deeper than min_depth_m
+  /// between the geoms of `arm` or of the scene objects named in `carried` and every other
+  /// geom; an object touching the arm that carries it is not counted. Deepest first. For
+  /// checking a pose without the physics (`odil task check`: the servo arm at a test
+  /// bottleneck). Throws std::invalid_argument for a name in `carried` that is not an object.
+  std::vector<ArmContact> ArmContacts(robot::Arm arm, const std::vector<std::string>& carried,
+                                      double min_depth_m = 1e-4) const;
+
   // --- Physics and the low-level servo -------------------------------------------------
   /// Advances physics by one control period (interpolating the joint targets).
   void AdvanceControlPeriod();

@@ -226,6 +226,27 @@ TEST(World, NoiseIsSeededAndAddsNoise) {
   EXPECT_TRUE(a.calibrated_extrinsics(0).isApprox(b.calibrated_extrinsics(0), 0, 0));
 }
 
+// odil task check's pose check: what an arm placed by ResetArm touches, without physics.
+TEST(World, ArmContactsNameWhatTheArmTouchesAndSkipWhatItCarries) {
+  World world(robot::DefaultRobotDescription(), LoadScene("default"), NoiselessOptions());
+  EXPECT_TRUE(world.ArmContacts(Arm::kRight, {}).empty());  // At home it touches nothing.
+  // The box moved into the right gripper: the fingers are inside it.
+  world.SetObjectPose("box", world.TcpPoseInRobot(Arm::kRight));
+  const std::vector<World::ArmContact> contacts = world.ArmContacts(Arm::kRight, {});
+  ASSERT_FALSE(contacts.empty());
+  for (const World::ArmContact& c : contacts) {
+    EXPECT_EQ(c.geom.rfind("right/", 0), 0u) << c.geom;
+    EXPECT_EQ(c.other_object, "box");
+    EXPECT_GT(c.depth_m, 1e-4);
+  }
+  for (std::size_t i = 1; i < contacts.size(); ++i) {
+    EXPECT_GE(contacts[i - 1].depth_m, contacts[i].depth_m);  // Deepest first.
+  }
+  EXPECT_TRUE(world.ArmContacts(Arm::kRight, {"box"}).empty());  // Carried: not a collision.
+  EXPECT_TRUE(world.ArmContacts(Arm::kLeft, {}).empty());        // Not the left arm's.
+  EXPECT_THROW((void)world.ArmContacts(Arm::kRight, {"no_such_object"}), std::invalid_argument);
+}
+
 TEST(World, ObjectPoseCanBeSet) {
   World world(robot::DefaultRobotDescription(), LoadScene("default"), NoiselessOptions());
   const Pose X_RO(geometry::RotZ(1.0), Eigen::Vector3d(0.35, 0.05, 0.0));
