@@ -31,6 +31,7 @@ find_package(NLopt REQUIRED)
 find_package(Open3D REQUIRED)
 find_package(fcl REQUIRED)
 find_package(ompl REQUIRED)
+find_package(Threads REQUIRED)  # servo: the global-perception worker (std::async)
 # Link libompl.so alone: OMPL_LIBRARIES also names Boost and ODE development libraries that
 # libompl-dev does not install (the shared library carries its own dependencies).
 find_library(ODIL_OMPL_LIBRARY ompl REQUIRED)

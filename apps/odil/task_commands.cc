@@ -183,8 +183,17 @@ void RunDemo(const DemoArgs& args) {
     throw std::runtime_error("give exactly one of --task NAME or --task-file FILE");
   }
   const Progress progress(LevelOf(args.quiet, false), "");
+  // From the start: a Ctrl-C while the world is built must not kill the process with the lock
+  // and the staging folder left behind (it is honoured at the next check below).
+  InterruptGuard interrupt;
   const tasks::TaskSpec task = tasks::LoadTask(args.task.empty() ? args.task_file : args.task);
   const trial::TrialOptions configured = LoadConfigOrDefaults(args.config);
+  auto stop_if_interrupted = [&](const char* when) {
+    if (interrupt.interrupted()) {
+      throw std::runtime_error("demo of " + task.name + " interrupted (Ctrl-C or SIGTERM) " + when +
+                               "; nothing written");
+    }
+  };
   // The output folder is checked and locked before the demonstration, not after it: a second
   // `odil demo --out D` started meanwhile is refused at once instead of demonstrating for a
   // minute and then finding D taken (or, with --force, replacing the first one's demo).
@@ -196,9 +205,9 @@ void RunDemo(const DemoArgs& args) {
   sim::WorldOptions world_options = configured.world;
   world_options.seed = args.seed;
   std::unique_ptr<sim::World> world = tasks::MakeWorld(task, world_options);
+  stop_if_interrupted("while the world was built");
   tasks::DemonstratorOptions options;
   options.seed = args.seed;
-  InterruptGuard interrupt;
   options.stop = &g_stop;
   // The task's success predicate is evaluated on the demonstration itself (issue 23: a user's
   // own task must say whether its demo did the task before any trial is run).
@@ -230,6 +239,7 @@ void RunDemo(const DemoArgs& args) {
   progress("checking the task's success predicate on the demonstration");
   const tasks::Outcome verdict = tasks::Evaluate(*world, task, &start_poses);
   refuse_broken_world("while checking the demo");
+  stop_if_interrupted("while the demo was checked");
   if (!verdict.success && !args.keep_failed) {
     throw std::runtime_error("the demonstration of " + task.name + " did not achieve the task: " +
                              verdict.reason + "; nothing written (--keep-failed writes it anyway)");
@@ -237,6 +247,7 @@ void RunDemo(const DemoArgs& args) {
   demo::WriteDemonstration(recorded.demonstration, out);
   // What the demo was recorded with (only its world section applies), beside the demo.
   report::WriteFileAtomically(out.staging() / "config.yaml", trial::DumpTrialConfig(configured));
+  stop_if_interrupted("while the demo was written");
   out.Commit();
   const demo::Demonstration& d = recorded.demonstration;
   std::printf("demo of %s written to %s: %.1f s of motion, %zu samples, paradigm %s\n",
@@ -281,6 +292,9 @@ struct RunArgs {
 
 void RunRun(const RunArgs& args) {
   const Progress progress(LevelOf(args.quiet, args.verbose), "");
+  // From the start, so that no signal finds the default action once the output folder is
+  // locked and staged; the trial honours it in its set-up already.
+  InterruptGuard interrupt;
   // Effective settings: the defaults, then --config FILE, then the flags given explicitly. The
   // file is read first so that a bad key fails at once.
   trial::TrialOptions options = LoadConfigOrDefaults(args.config);
@@ -297,7 +311,6 @@ void RunRun(const RunArgs& args) {
     options.record_dir = out.Path("recording");
     options.record_demo_path = std::filesystem::absolute(args.demo).string();
   }
-  InterruptGuard interrupt;
   options.stop = &g_stop;
   RunStatus status(progress);
   options.on_status = [&status](const trial::TrialStatus& s) { status(s); };

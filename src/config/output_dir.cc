@@ -92,8 +92,17 @@ OutputDir::OutputDir(const fs::path& target, bool force, const std::vector<fs::p
         }
       }
     }
-    staging_ =
-        parent / ("." + target_.filename().string() + ".partial-" + std::to_string(getpid()));
+    // Staging folders of this target are made only under its lock, so any left while we hold
+    // it belong to commands that were killed (SIGKILL, a power cut): hidden, half-written, ours.
+    const std::string prefix = "." + target_.filename().string() + ".partial-";
+    for (fs::directory_iterator it(parent, ec), end; !ec && it != end; it.increment(ec)) {
+      if (it->path().filename().string().rfind(prefix, 0) == 0) {
+        std::error_code remove_ec;
+        fs::remove_all(it->path(), remove_ec);
+      }
+    }
+    ec.clear();
+    staging_ = parent / (prefix + std::to_string(getpid()));
     fs::remove_all(staging_, ec);
     fs::create_directories(staging_, ec);
     if (ec) throw ConfigError(target.string() + ": cannot create a folder here: " + ec.message());

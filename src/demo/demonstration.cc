@@ -287,8 +287,9 @@ std::string ReadFileName(const YamlNode& node, const fs::path& dir) {
     node.Fail("'" + name + "' must be a plain file name inside the demo folder");
   }
   const fs::path full = dir / name;
-  std::error_code ec;
-  if (!fs::is_regular_file(full, ec)) node.Fail("file '" + full.string() + "' does not exist");
+  // A folder, a FIFO or a loop of links is named as what it is, not as "does not exist".
+  const std::string problem = config::RegularFileProblem(full);
+  if (!problem.empty()) node.Fail("file '" + full.string() + "' " + problem);
   return full.string();
 }
 
@@ -366,6 +367,14 @@ BottleneckView ReadView(const YamlNode& node, const std::string& slot, const fs:
   if (cv::countNonZero(mask) == 0) {
     throw ConfigError(ReadFileName(node["mask"], dir) +
                       ": mask is empty (no object pixels); the servo needs the object segmented");
+  }
+  // The servo lifts the object's pixels with the bottleneck depth (stage 1's demo cloud, stage
+  // 2's 3-D matches): an object without depth would fail every trial with a misleading cause.
+  const int with_depth = cv::countNonZero((mask != 0) & (view.frame.depth_m > 0.0f));
+  if (with_depth == 0) {
+    node["depth"].Fail("no pixel of the object (" + ReadFileName(node["mask"], dir) +
+                       ") has a valid depth in '" + ReadFileName(node["depth"], dir) +
+                       "' (all 0 there); the servo lifts the object's pixels with it");
   }
   // Nonzero = object (other tools may store 1); the in-memory convention is 255.
   cv::compare(mask, 0, view.mask, cv::CMP_NE);

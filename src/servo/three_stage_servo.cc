@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "odil/geometry/so3.h"
+#include "odil/perception/random_seed.h"
 
 namespace odil::servo {
 namespace {
@@ -87,6 +88,8 @@ void ThreeStageServoOptions::Validate() const {
   Require(stage3_max_rotation_jump_rad > 0.0, "stage3_max_rotation_jump_rad must be > 0");
   Require(max_wrist_failures >= 1, "max_wrist_failures must be >= 1");
   Require(global_recheck_period_s >= 0.0, "global_recheck_period_s must be >= 0");
+  Require(std::isfinite(global_latency_s) && global_latency_s >= 0.0 && global_latency_s <= 10.0,
+          "global_latency_s must be in [0, 10]");
   Require(object_moved_m > 0.0 && object_moved_rad > 0.0,
           "object_moved_m / object_moved_rad must be > 0");
   Require(timeout_s > 0.0, "timeout_s must be > 0");
@@ -124,6 +127,23 @@ ThreeStageServo::ThreeStageServo(BottleneckViews views, const kinematics::ArmMod
                                                             views_.wrist_mask, options_.wrist);
   homography_ = std::make_unique<perception::HomographyEstimator>(
       views_.wrist_frame, views_.wrist_mask, options_.homography);
+  // The worker uses only the segmenter and the registration, which nothing else calls once
+  // the servo runs, and is the only caller of Open3D meanwhile (its process-wide random
+  // engine is seeded per call, random_seed.h).
+  global_worker_ = std::make_unique<GlobalWorker>(
+      [segmenter = segmenter_.get(),
+       registration = registration_.get()](const camera::RgbdFrame& frame) {
+        perception::UseOneLibraryThread();  // This thread's OpenMP setting.
+        GlobalObservation observation;
+        observation.segmentation = segmenter->Segment(frame);
+        if (observation.segmentation.ok()) {
+          observation.candidates =
+              perception::RegisterEachCandidate(*registration, frame, observation.segmentation);
+        }
+        return observation;
+      },
+      options_.global_when_ready ? GlobalDelivery::kWhenReady : GlobalDelivery::kModelled,
+      options_.global_latency_s);
 }
 
 ThreeStageServo::~ThreeStageServo() = default;
@@ -131,10 +151,10 @@ ThreeStageServo::~ThreeStageServo() = default;
 bool ThreeStageServo::WantsGlobalFrame(double t_s) const {
   switch (stage_) {
     case Stage::kStage1:
-      return !X_RBt_prior_.has_value();
+      return !X_RBt_prior_.has_value() && !global_worker_->busy();
     case Stage::kStage2:
     case Stage::kStage3:
-      return options_.global_recheck_period_s > 0.0 &&
+      return options_.global_recheck_period_s > 0.0 && !global_worker_->busy() &&
              t_s - last_global_check_t_s_ >= options_.global_recheck_period_s - 1e-9;
     default:
       return false;
@@ -157,27 +177,63 @@ StepRecord ThreeStageServo::Step(const StepInputs& in) {
          &record);
   }
   const Pose X_RE = model_.TcpPose(q);
+  std::optional<GlobalObservation> global;
+  if (!done()) global = GlobalPerception(in, &record);
+  const double waited_ms = global ? global->waited_ms : 0.0;
+  const bool over_latency = global && global->over_latency;
+  const double global_compute_ms = global ? global->compute_ms : 0.0;
   switch (stage_) {
-    case Stage::kStage1: Stage1(in, X_RE, &record); break;
+    case Stage::kStage1:
+      Stage1(in, &global, X_RE, &record);
+      break;
     case Stage::kStage2: Stage2(in, X_RE, &record); break;
     case Stage::kStage3: Stage3(in, X_RE, &record); break;
     default: break;
   }
-  if (stage_ == Stage::kStage2 || stage_ == Stage::kStage3) CheckObjectMoved(in, &record);
+  // A result that stage 1 did not take is a re-check.
+  if ((stage_ == Stage::kStage2 || stage_ == Stage::kStage3) && global) {
+    CheckObjectMoved(*global, &record);
+  }
+  if (over_latency) {
+    // The model the trial's timing rests on did not hold on this machine: say so in the log
+    // (the decision above used the modelled delivery all the same).
+    record.event += (record.event.empty() ? "" : "; ") +
+                    Format("global perception took %.0f ms, above the modelled latency (%.0f ms)",
+                           global_compute_ms, 1e3 * options_.global_latency_s);
+  }
   record.stage = stage_;
   last_step_t_s_ = in.t_s;
-  record.compute_ms = WallMs(start);
+  // The wait for a worker that is slower than the simulated clock is the simulation's, not the
+  // loop's: on a robot the loop would have spent those periods in real time.
+  record.compute_ms = std::max(0.0, WallMs(start) - waited_ms);
   return record;
+}
+
+std::optional<GlobalObservation> ThreeStageServo::GlobalPerception(const StepInputs& in,
+                                                                   StepRecord* record) {
+  if (in.global != nullptr && !global_worker_->busy()) {
+    global_worker_->Submit(*in.global, in.X_RCg, in.t_s);
+    last_global_check_t_s_ = in.t_s;
+  }
+  std::optional<GlobalObservation> observation = global_worker_->Poll(in.t_s);
+  if (observation) {
+    record->used_global = true;
+    record->global_ms = observation->compute_ms;  // The worker's time, not the loop's.
+  }
+  return observation;
 }
 
 // --- Stage 1 ---------------------------------------------------------------------------------
 
-void ThreeStageServo::Stage1(const StepInputs& in, const Pose& X_RE, StepRecord* record) {
+void ThreeStageServo::Stage1(const StepInputs& in, std::optional<GlobalObservation>* global,
+                             const Pose& X_RE, StepRecord* record) {
   if (!X_RBt_prior_) {
-    if (in.global == nullptr) return;  // Wait for a global frame.
+    if (!global->has_value()) return;  // Hold still until the global camera's result is due.
+    const GlobalObservation observation = std::move(**global);
+    global->reset();  // Taken: not a re-check.
     const bool allow_tentative = options_.tentative_after_refusals > 0 &&
                                  global_failures_ >= options_.tentative_after_refusals;
-    X_RBt_prior_ = GlobalPrior(in, record, allow_tentative);
+    X_RBt_prior_ = GlobalPrior(observation, record, allow_tentative);
     if (!X_RBt_prior_) {
       if (++global_failures_ >= options_.max_global_failures) {
         Fail("global camera: the task object was not found in " +
@@ -279,27 +335,22 @@ bool ThreeStageServo::NearRejectedPrior(const Pose& X_RBt) const {
   return false;
 }
 
-std::optional<Pose> ThreeStageServo::GlobalPrior(const StepInputs& in, StepRecord* record,
-                                                 bool allow_tentative) {
-  const auto start = std::chrono::steady_clock::now();
-  record->used_global = true;
-  last_global_check_t_s_ = in.t_s;
-  const perception::SegmentationResult segmentation = segmenter_->Segment(*in.global);
+std::optional<Pose> ThreeStageServo::GlobalPrior(const GlobalObservation& observation,
+                                                 StepRecord* record, bool allow_tentative) {
+  const perception::SegmentationResult& segmentation = observation.segmentation;
   if (!segmentation.ok()) {
     record->event = "global segmentation refused: " + segmentation.message;
-    record->global_ms = WallMs(start);
     return std::nullopt;
   }
   // The best candidate and the segmenter's alternatives, verified by registration (a look-alike
   // distractor can outscore the task object in the segmenter; docs/stage1.md).
-  const std::vector<perception::CandidateRegistration> all =
-      perception::RegisterEachCandidate(*registration_, *in.global, segmentation);
-  record->global_ms = WallMs(start);
+  const std::vector<perception::CandidateRegistration>& all = observation.candidates;
   const perception::GlobalRegistrationOptions& ro = registration_->options();
-  // Eq. (2), then the 4-DoF constraint: a yawed object moves the bottleneck by a yaw.
+  // Eq. (2) with the calibration at hand-over, then the 4-DoF constraint: a yawed object moves
+  // the bottleneck by a yaw.
   auto prior_of = [&](const perception::RegistrationResult& r) {
     return ConstrainToFourDof(
-        perception::BottleneckPriorFromGlobal(in.X_RCg, r.dX_CgO, views_.X_RB));
+        perception::BottleneckPriorFromGlobal(observation.X_RCg, r.dX_CgO, views_.X_RB));
   };
   // The accepted result with the best selection score whose prior was not rejected before.
   std::optional<Pose> best_prior;
@@ -323,7 +374,7 @@ std::optional<Pose> ThreeStageServo::GlobalPrior(const StepInputs& in, StepRecor
   if (best_prior) {
     prior_tentative_ = false;
     record->global_pairs = RegistrationPixelPairs(views_.global_frame, views_.global_mask,
-                                                  best_result->dX_CgO, in.global->intrinsics);
+                                                  best_result->dX_CgO, observation.intrinsics);
     return best_prior;
   }
   // Every candidate refused by the gates (or already rejected by the wrist camera): the best
@@ -371,7 +422,7 @@ std::optional<Pose> ThreeStageServo::GlobalPrior(const StepInputs& in, StepRecor
     if (pick != nullptr) {
       prior_tentative_ = true;
       record->global_pairs = RegistrationPixelPairs(views_.global_frame, views_.global_mask,
-                                                    pick->result.dX_CgO, in.global->intrinsics);
+                                                    pick->result.dX_CgO, observation.intrinsics);
       record->event = Format("stage 1: tentative prior (fitness %.2f, NCC %.2f; refused: ",
                              pick->result.fitness, pick->result.color_ncc) +
                       why + "), for the wrist camera to verify";
@@ -654,12 +705,10 @@ void ThreeStageServo::Fail(const std::string& why, StepRecord* record) {
   record->event = "failed: " + why;  // record->q_target_rad stays the measured q: hold still.
 }
 
-bool ThreeStageServo::CheckObjectMoved(const StepInputs& in, StepRecord* record) {
-  if (in.global == nullptr || !X_RBt_prior_ || options_.global_recheck_period_s <= 0.0) {
-    return false;
-  }
+bool ThreeStageServo::CheckObjectMoved(const GlobalObservation& observation, StepRecord* record) {
+  if (!X_RBt_prior_ || options_.global_recheck_period_s <= 0.0) return false;
   std::string saved_event = record->event;
-  const std::optional<Pose> fresh = GlobalPrior(in, record, /*allow_tentative=*/false);
+  const std::optional<Pose> fresh = GlobalPrior(observation, record, /*allow_tentative=*/false);
   record->event = saved_event;  // A refused re-check (the arm occludes the object) is normal.
   if (!fresh) return false;
   const bool moved =

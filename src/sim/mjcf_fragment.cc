@@ -1,6 +1,7 @@
 #include "odil/sim/mjcf_fragment.h"
 
 #include <cctype>
+#include <cmath>
 #include <cstdlib>
 #include <set>
 #include <sstream>
@@ -73,6 +74,34 @@ std::string CheckSizes(const std::string& value, int line) {
   return "";
 }
 
+// A geom's fromto: six finite numbers, the segment at most twice the size bound long (its
+// half-length is the geom's size along the segment, which size then leaves out).
+std::string CheckFromTo(const std::string& value, int line) {
+  std::istringstream in(value);
+  std::vector<double> v;
+  std::string token;
+  bool numbers = true;
+  while (in >> token) {
+    char* end = nullptr;
+    v.push_back(std::strtod(token.c_str(), &end));
+    numbers = numbers && *end == '\0' && std::isfinite(v.back());
+  }
+  std::ostringstream os;
+  if (!numbers || v.size() != 6) {
+    os << "geom fromto '" << value << "': expected six numbers (two points, m)";
+    return At(line, os.str());
+  }
+  const double length_m = std::sqrt((v[3] - v[0]) * (v[3] - v[0]) + (v[4] - v[1]) * (v[4] - v[1]) +
+                                    (v[5] - v[2]) * (v[5] - v[2]));
+  if (length_m > 2.0 * kMaxFragmentGeomSizeM) {
+    os << "geom fromto '" << value << "': the segment is " << length_m << " m long; at most "
+       << 2.0 * kMaxFragmentGeomSizeM << " m (a half-length of " << kMaxFragmentGeomSizeM
+       << " m, as for size)";
+    return At(line, os.str());
+  }
+  return "";
+}
+
 }  // namespace
 
 std::string CheckMjcfFragment(const std::string& fragment) {
@@ -112,7 +141,7 @@ std::string CheckMjcfFragment(const std::string& fragment) {
     }
     // Attributes up to '>' or '/>', with quoted values (which may hold '>').
     bool self_closing = false;
-    std::string size_value;
+    std::string size_value, fromto_value;
     bool ended = false;
     while (!c.done()) {
       const char ch = c.peek();
@@ -150,6 +179,7 @@ std::string CheckMjcfFragment(const std::string& fragment) {
           std::string value;
           if (!ReadQuoted(c, &value)) return ValueNeverClosed(tag_line, q);
           if (name == "geom" && attribute == "size") size_value = value;
+          if (name == "geom" && attribute == "fromto") fromto_value = value;
         }
         continue;
       }
@@ -169,6 +199,10 @@ std::string CheckMjcfFragment(const std::string& fragment) {
     }
     if (!size_value.empty()) {
       const std::string problem = CheckSizes(size_value, tag_line);
+      if (!problem.empty()) return problem;
+    }
+    if (!fromto_value.empty()) {
+      const std::string problem = CheckFromTo(fromto_value, tag_line);
       if (!problem.empty()) return problem;
     }
     if (!self_closing) open.emplace_back(name, tag_line);

@@ -327,6 +327,17 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
         "the demo's (its config.yaml), or record a new demo");
   }
   CheckCamerasMatchDemo(demo, *world);
+  // The set-up takes seconds (the world, the servo's demo-side features): a stop asked for
+  // meanwhile is honoured between its parts, not only once the servo runs.
+  auto interrupted_in_setup = [&] {
+    if (options.stop == nullptr || !options.stop->load()) return false;
+    result.interrupted = true;
+    result.failure_stage = "setup";
+    result.failure_reason = "interrupted";
+    result.wall_s = SecondsSince(wall_start);
+    return true;
+  };
+  if (interrupted_in_setup()) return result;
   const Pose X_RO_test = world->ObjectPose(task.task_object);
   // Where the objects lay before the trial (conditions with `relative_to: start`).
   const tasks::StartPoses start_poses = tasks::RecordStartPoses(*world, task.success);
@@ -368,6 +379,7 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
   const kinematics::ArmModel model =
       kinematics::ArmModel::FromDescription(world->robot_description(), arm);
   std::unique_ptr<servo::VisualServo> servo = MakeServo(ViewsFromDemo(demo), model, options);
+  if (interrupted_in_setup()) return result;
   sim::SimRobot robot(world.get());
   sim::SimCamera global(world.get(), kGlobalCamera);
   sim::SimCamera wrist(world.get(), kWristCamera);
@@ -407,6 +419,9 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
       last_global_pairs = record.global_pairs;
       last_global_t_s = record.t_s;
     }
+    // ODIL's registration is delivered some steps after its frame (servo/global_worker.h); the
+    // servo reads no other global frame meanwhile, so the pairs belong to the last one.
+    if (g == nullptr && !record.global_pairs.empty()) last_global_pairs = record.global_pairs;
     if (w != nullptr) {
       last_wrist = w->rgb;
       last_wrist_pairs = record.wrist_pairs;

@@ -756,6 +756,9 @@ void Visit(Fields& f, servo::ThreeStageServoOptions& o) {
   f.Integer("stage3_max_failures", o.stage3_max_failures, Ge(1), "steps");
   f.Integer("max_wrist_failures", o.max_wrist_failures, Ge(1), "steps");
   f.Number("global_recheck_period_s", o.global_recheck_period_s, Ge(0.0), "s, 0 = never");
+  f.Number("global_latency_s", o.global_latency_s, Closed(0.0, 10.0),
+           "s of loop time from hand-over to use, 0 = in the loop");
+  f.Flag("global_when_ready", o.global_when_ready);
   f.Number("object_moved_m", o.object_moved_m, Gt(0.0), "m");
   f.Number("object_moved_rad", o.object_moved_rad, Gt(0.0), "rad");
   f.Number("timeout_s", o.timeout_s, Gt(0.0), "s");

@@ -37,6 +37,7 @@
 #include "odil/perception/segmenter.h"
 #include "odil/perception/wrist_pose_estimator.h"
 #include "odil/robot/types.h"
+#include "odil/servo/global_worker.h"
 #include "odil/servo/two_half_d_law.h"
 #include "odil/servo/visual_servo.h"
 
@@ -173,6 +174,15 @@ struct ThreeStageServoOptions {
   double global_recheck_period_s = 2.0;
   double object_moved_m = 0.03;
   double object_moved_rad = 0.17;
+  /// The global camera's segmentation and registration run on a worker thread (GlobalWorker,
+  /// issue 22): the loop keeps its period, and uses a result global_latency_s of loop time
+  /// after it handed the frame over (deterministic: the delivery step is a function of the
+  /// loop's clock). Chosen above the measured compute time (docs/servo.md, "The global camera
+  /// off the loop"); 0 = in the loop, the result in the step that read the frame.
+  double global_latency_s = 0.4;
+  /// A real robot: use the result as soon as the worker has it (not deterministic; the
+  /// simulation keeps this off).
+  bool global_when_ready = false;
   double timeout_s = 60.0;
 
   kinematics::DifferentialIkOptions ik;
@@ -219,14 +229,19 @@ class ThreeStageServo final : public VisualServo {
     int inliers = 0;
   };
 
-  void Stage1(const StepInputs& in, const geometry::Pose& X_RE, StepRecord* record);
+  /// Takes (resets) *global when it uses it as the prior.
+  void Stage1(const StepInputs& in, std::optional<GlobalObservation>* global,
+              const geometry::Pose& X_RE, StepRecord* record);
   void Stage2(const StepInputs& in, const geometry::Pose& X_RE, StepRecord* record);
   void Stage3(const StepInputs& in, const geometry::Pose& X_RE, StepRecord* record);
-  /// Segmentation + registration + Eq. 2; nullopt (and record->event) when refused. Priors
-  /// near rejected_priors_ are skipped; with allow_tentative, a refused registration may be
-  /// returned as a tentative prior (sets prior_tentative_).
-  std::optional<geometry::Pose> GlobalPrior(const StepInputs& in, StepRecord* record,
-                                            bool allow_tentative);
+  /// Eq. 2 on a delivered observation (segmentation + registration, GlobalWorker); nullopt
+  /// (and record->event) when refused. Priors near rejected_priors_ are skipped; with
+  /// allow_tentative, a refused registration may be returned as a tentative prior (sets
+  /// prior_tentative_).
+  std::optional<geometry::Pose> GlobalPrior(const GlobalObservation& observation,
+                                            StepRecord* record, bool allow_tentative);
+  /// Hands this step's global frame to the worker, and takes the result that is due.
+  std::optional<GlobalObservation> GlobalPerception(const StepInputs& in, StepRecord* record);
   bool NearRejectedPrior(const geometry::Pose& X_RBt) const;
   /// One wrist estimate → Eq. 3 sample; nullopt on failure.
   std::optional<perception::WristEstimate> WristEstimate(const StepInputs& in, StepRecord* record);
@@ -240,7 +255,7 @@ class ThreeStageServo final : public VisualServo {
   void EnterStage2(StepRecord* record);
   void EnterStage3(StepRecord* record);
   void Fail(const std::string& why, StepRecord* record);
-  bool CheckObjectMoved(const StepInputs& in, StepRecord* record);
+  bool CheckObjectMoved(const GlobalObservation& observation, StepRecord* record);
 
   BottleneckViews views_;
   kinematics::ArmModel model_;
@@ -276,6 +291,9 @@ class ThreeStageServo final : public VisualServo {
   double last_step_t_s_ = -1.0;
   double last_global_check_t_s_ = -1e9;
   int moved_votes_ = 0;
+  /// Last, so that it is destroyed first: it waits for a running job that uses segmenter_ and
+  /// registration_.
+  std::unique_ptr<GlobalWorker> global_worker_;
 };
 
 }  // namespace odil::servo

@@ -15,7 +15,8 @@ constexpr double kMaxFragmentGeomSizeM = 1.0;
 
 /// "" if `fragment` is a sequence of whole XML elements (comments allowed) whose names are
 /// among body, geom, site, joint, inertial, camera and light, every tag closed in order, no
-/// text between them, and every geom `size` value within (0, kMaxFragmentGeomSizeM];
+/// text between them, every geom `size` value within (0, kMaxFragmentGeomSizeM] and every geom
+/// `fromto` segment at most 2 kMaxFragmentGeomSizeM long;
 /// otherwise what is wrong, with the fragment's line ("line 3: </body> closes an element the
 /// fragment did not open").
 std::string CheckMjcfFragment(const std::string& fragment);

@@ -66,6 +66,25 @@ TEST_F(OutputDirTest, FailureLeavesTargetUntouched) {
   EXPECT_EQ(std::distance(fs::directory_iterator(root_), fs::directory_iterator()), 1);
 }
 
+// A command killed outright (SIGKILL) leaves its hidden staging folder; the next command that
+// holds the folder's lock removes it, and only the target's own (issue 23).
+TEST_F(OutputDirTest, StagingLeftByAKilledCommandIsRemovedByTheNext) {
+  const fs::path target = root_ / "out";
+  const fs::path stale = root_ / ".out.partial-999999";
+  const fs::path other = root_ / ".other.partial-999999";
+  fs::create_directories(stale);
+  fs::create_directories(other);
+  Touch(stale / "result.json", "{\"complete\": fa");
+  {
+    OutputDir out(target, false);
+    EXPECT_FALSE(fs::exists(stale));
+    EXPECT_TRUE(fs::exists(other));  // Another folder's: not ours to remove.
+    Touch(out.Path("a.txt"), "hello");
+    out.Commit();
+  }
+  EXPECT_TRUE(fs::exists(target / "a.txt"));
+}
+
 TEST_F(OutputDirTest, ForceReplacesOnCommit) {
   const fs::path target = root_ / "out";
   fs::create_directories(target);

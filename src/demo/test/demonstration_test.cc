@@ -520,6 +520,23 @@ TEST_F(DemonstrationTest, DepthOfWrongSize) {
   ExpectLoadError(dir, {"wrist_depth.png", "47x32", "cameras.wrist.intrinsics", "48x32"});
 }
 
+// Issue 23: an object without depth at the bottleneck failed every trial, blamed on the global
+// registration; it is refused at load, naming the depth image and the mask.
+TEST_F(DemonstrationTest, DepthWithNoValidPixelOnTheObjectIsRefused) {
+  const fs::path dir = SaveGood();
+  camera::WriteDepthPng((dir / "wrist_depth.png").string(),
+                        cv::Mat(32, 48, CV_32FC1, cv::Scalar(0.0)), 1e4);
+  ExpectLoadError(dir, {"cameras.wrist.depth", "no pixel of the object", "wrist_mask.png",
+                        "wrist_depth.png", "all 0"});
+}
+
+TEST_F(DemonstrationTest, AnImageThatIsAFolderIsNamedAsOne) {
+  const fs::path dir = SaveGood();
+  fs::remove(dir / "trajectory.csv");
+  fs::create_directories(dir / "trajectory.csv");
+  ExpectLoadError(dir, {"demo.yaml", "trajectory", "trajectory.csv", "is a folder, not a file"});
+}
+
 TEST_F(DemonstrationTest, MaskOfWrongSize) {
   const fs::path dir = SaveGood();
   camera::WriteMaskPng((dir / "wrist_mask.png").string(), cv::Mat(33, 48, CV_8UC1, cv::Scalar(1)));

@@ -63,6 +63,17 @@ TEST(MjcfFragment, GeomSizesOfATabletopObject) {
   EXPECT_NE(Problem("<geom size=\"-0.1\"/>").find("(0, 1] m"), std::string::npos);
   EXPECT_NE(Problem("<geom size=\"abc\"/>").find("(0, 1] m"), std::string::npos);
   EXPECT_EQ(Problem("<geom size=\"1 0.5 0.001\"/>"), "");
+  // fromto gives a capsule's or box's length without size: the same bound applies to it.
+  EXPECT_NE(Problem("<geom type=\"box\" fromto=\"-100 0 0.05 100 0 0.05\" size=\"0.05 0.05\"/>")
+                .find("the segment is 200 m long; at most 2 m"),
+            std::string::npos);
+  EXPECT_NE(Problem("<geom type=\"capsule\" fromto=\"0 0 0 0 0\" size=\"0.01\"/>")
+                .find("expected six numbers"),
+            std::string::npos);
+  EXPECT_NE(Problem("<geom type=\"capsule\" fromto=\"0 0 0 nan 0 0\" size=\"0.01\"/>")
+                .find("expected six numbers"),
+            std::string::npos);
+  EXPECT_EQ(Problem("<geom type=\"capsule\" fromto=\"0 0 0 0 0 0.3\" size=\"0.01\"/>"), "");
 }
 
 }  // namespace

@@ -105,7 +105,9 @@ TEST(Trial, InsertPencilEndToEnd) {
   EXPECT_EQ(dropped.failure_reason.rfind("pencil dropped by the right gripper during the servo", 0),
             0u)
       << dropped.failure_reason;
-  EXPECT_LE(dropped.servo.duration_s, 0.5);  // Stopped within a few control periods.
+  // Stopped within a few control periods of the arm's first motion, which waits for the
+  // global prior (servo.global_latency_s after the first global frame, issue 22).
+  EXPECT_LE(dropped.servo.duration_s, options.servo.global_latency_s + 0.5);
   EXPECT_FALSE(dropped.success);
 }
 
