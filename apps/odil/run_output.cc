@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <map>
 #include <stdexcept>
 #include <vector>
 
@@ -46,18 +47,50 @@ void WriteStepLog(const std::filesystem::path& path, const servo::ServoRunResult
   if (!out) throw std::runtime_error(path.string() + ": cannot write");
 }
 
-json ComputeStats(const servo::ServoRunResult& run) {
-  std::vector<double> ms;
-  for (const servo::StepRecord& s : run.steps) ms.push_back(s.compute_ms);
-  if (ms.empty()) return json::object();
+namespace {
+
+// Percentiles of one list of times (ms), nearest rank: the value at or above p of the sorted
+// list, so p99 of a 120-step trial is its second-largest step.
+json TimeStats(std::vector<double> ms, const char* count_key) {
+  json stats = {{count_key, ms.size()}};
+  if (ms.empty()) return stats;
   std::sort(ms.begin(), ms.end());
   auto q = [&](double p) {
     return ms[std::min(ms.size() - 1, static_cast<std::size_t>(p * static_cast<double>(ms.size())))];
   };
+  stats["median_ms"] = q(0.5);
+  stats["p95_ms"] = q(0.95);
+  stats["p99_ms"] = q(0.99);
+  stats["max_ms"] = ms.back();
+  return stats;
+}
+
+}  // namespace
+
+json ComputeStats(const servo::ServoRunResult& run) {
+  constexpr double kBudgetMs = 100.0;  // The robot's 10 Hz period (issue 22: no step over it).
+  std::vector<double> ms, wrist_ms, global_ms;
+  std::map<std::string, std::vector<double>> per_stage;
+  for (const servo::StepRecord& s : run.steps) {
+    ms.push_back(s.compute_ms);
+    per_stage[servo::ToString(s.stage)].push_back(s.compute_ms);
+    if (s.used_wrist) wrist_ms.push_back(s.wrist_ms);
+    if (s.used_global) global_ms.push_back(s.global_ms);
+  }
+  if (ms.empty()) return json::object();
   int over = 0;
-  for (double v : ms) over += v > 100.0 ? 1 : 0;
-  return {{"steps", ms.size()},          {"median_ms", q(0.5)}, {"p95_ms", q(0.95)},
-          {"max_ms", ms.back()},         {"budget_ms", 100.0},  {"steps_over_budget", over}};
+  for (double v : ms) over += v > kBudgetMs ? 1 : 0;
+  json stats = TimeStats(ms, "steps");
+  stats["budget_ms"] = kBudgetMs;
+  stats["steps_over_budget"] = over;
+  json stages = json::object();
+  for (auto& [stage, values] : per_stage) stages[stage] = TimeStats(values, "steps");
+  stats["per_stage"] = stages;
+  // The wrist estimate runs in the loop; ODIL's global perception on its worker (the time it
+  // took there, servo/global_worker.h), the FGR+ICP baseline's in the loop.
+  stats["wrist"] = TimeStats(wrist_ms, "frames");
+  stats["global"] = TimeStats(global_ms, "results");
+  return stats;
 }
 
 /// The video's frames: both cameras side by side (a camera not read at a step shows its last

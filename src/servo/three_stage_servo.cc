@@ -203,9 +203,15 @@ StepRecord ThreeStageServo::Step(const StepInputs& in) {
   }
   record.stage = stage_;
   last_step_t_s_ = in.t_s;
-  // The wait for a worker that is slower than the simulated clock is the simulation's, not the
-  // loop's: on a robot the loop would have spent those periods in real time.
-  record.compute_ms = std::max(0.0, WallMs(start) - waited_ms);
+  // What the step would take on a robot that runs in real time: its own work, plus the part of
+  // the worker's compute time beyond the modelled latency (the periods since hand-over pass in
+  // real time there, not in the few milliseconds the simulation takes for them). So with
+  // global_latency_s 0 the registration counts in full, as in a loop that runs it itself.
+  const double beyond_latency_ms =
+      options_.global_when_ready
+          ? 0.0
+          : std::max(0.0, global_compute_ms - 1e3 * options_.global_latency_s);
+  record.compute_ms = std::max(0.0, WallMs(start) - waited_ms) + beyond_latency_ms;
   return record;
 }
 

@@ -37,8 +37,23 @@ assert odil['success'], odil
 table = r['tables'][0]
 assert table['title'].startswith('Task success'), table['title']
 assert table['rows'][0]['4dof ODIL'] == 100, table['rows'][0]
+# The control loop (issue 22): one row per method, counts that add up with the trials' own.
+loop = [t for t in r['tables'] if t['title'].startswith('Control loop')]
+assert len(loop) == 1, [t['title'] for t in r['tables']]
+rows = {row['method']: row for row in loop[0]['rows']}
+assert len(rows) == 4, rows  # One per method.
+odil_ct = odil['compute_time']
+for key in ('median_ms', 'p99_ms', 'max_ms', 'per_stage', 'wrist', 'global'):
+    assert key in odil_ct, (key, odil_ct)
+assert odil_ct['median_ms'] <= odil_ct['p99_ms'] <= odil_ct['max_ms'], odil_ct
+assert sum(s['steps'] for s in odil_ct['per_stage'].values()) == odil_ct['steps'], odil_ct
+odil_row = [row for name, row in rows.items() if name.startswith('ODIL')][0]
+assert odil_row['steps'] == odil_ct['steps'], (odil_row, odil_ct)
+assert odil_row['steps over 100 ms'] == odil_ct['steps_over_budget'], (odil_row, odil_ct)
+assert odil_ct['wrist']['frames'] > 0 and odil_row['wrist rate'] > 0, (odil_row, odil_ct)
 print('bench ok: ' + ', '.join('%s %s' % (t['method'], 'ok' if t['success'] else t['failure_stage']) for t in trials))
 PY
+grep -q "^## Control loop" "$OUT/results.md" || fail "results.md has no control-loop table"
 
 # Resume: the same command finds every trial done and runs none.
 "$ODIL" bench tasks --quick --trials 1 --tasks lift_rack --out "$OUT" > /dev/null 2> "$WORK/resume.err"

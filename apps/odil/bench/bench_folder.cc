@@ -470,6 +470,9 @@ void Cell::Add(const BenchTrialResult& r) {
   if (r.has_servo) {
     error_mm.push_back(r.servo_error_mm);
     error_deg.push_back(r.servo_error_deg);
+    if (r.compute_time.is_object() && !r.compute_time.empty()) {
+      compute_time.push_back(r.compute_time);
+    }
   }
   wall_s.push_back(r.wall_s);
   if (!r.success) {

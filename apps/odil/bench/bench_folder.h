@@ -135,6 +135,7 @@ struct Cell {
   std::vector<double> error_mm, error_deg, wall_s;  // NaN where a trial has none.
   std::map<std::string, int> failure_stages;
   std::map<std::string, int> failure_reasons;  // "stage: reason".
+  std::vector<nlohmann::json> compute_time;    // Each trial's servo.compute_time (objects).
 
   void Add(const BenchTrialResult& r);
 };

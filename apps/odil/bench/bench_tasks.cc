@@ -508,6 +508,86 @@ struct Aggregate {
   int found = 0, expected = 0;
 };
 
+// A number at path in a trial's compute_time, NaN where it is missing or not a number (a
+// result.json written before a field existed, or edited: the table must not throw).
+double ComputeNumber(const json& j, std::initializer_list<const char*> path) {
+  const json* at = &j;
+  for (const char* key : path) {
+    if (!at->is_object()) return std::nan("");
+    const auto it = at->find(key);
+    if (it == at->end()) return std::nan("");
+    at = &*it;
+  }
+  return at->is_number() ? at->get<double>() : std::nan("");
+}
+
+double MaxOf(const std::vector<double>& v) {
+  const std::vector<double> f = Finite(v);
+  return f.empty() ? std::nan("") : *std::max_element(f.begin(), f.end());
+}
+
+// The control loop per method (issue 22): every step against the 100 ms period, the wrist
+// estimate's time and rate, the global perception's time. Per trial the results hold
+// percentiles, so across trials the table gives the median of the trials' medians and the
+// worst trial's p99 and maximum.
+BenchTable LoopTable(const Manifest& m, const Aggregate& a, const std::string& command) {
+  BenchTable loop("Control loop (step compute time against the 100 ms period)",
+                  {{"method"},
+                   {"trials"},
+                   {"steps"},
+                   {"steps over 100 ms"},
+                   {"trials with one"},
+                   {"step median", "ms", 1},
+                   {"step p99, worst trial", "ms", 1},
+                   {"step max", "ms", 1},
+                   {"wrist median", "ms", 1},
+                   {"wrist p99, worst trial", "ms", 1},
+                   {"wrist rate", "Hz", 0},
+                   {"global median", "ms", 0},
+                   {"global max", "ms", 0}});
+  for (const std::string& method : m.methods) {
+    std::int64_t trials = 0, steps = 0, over = 0, trials_over = 0;
+    std::vector<double> median, p99, max, wrist_median, wrist_p99, global_median, global_max;
+    for (const auto& [key, c] : a.cells) {
+      if (key.substr(key.rfind('/') + 1) != method) continue;
+      for (const json& t : c.compute_time) {
+        ++trials;
+        const double n = ComputeNumber(t, {"steps"});
+        const double o = ComputeNumber(t, {"steps_over_budget"});
+        steps += std::isfinite(n) ? static_cast<std::int64_t>(n) : 0;
+        over += std::isfinite(o) ? static_cast<std::int64_t>(o) : 0;
+        trials_over += std::isfinite(o) && o > 0 ? 1 : 0;
+        median.push_back(ComputeNumber(t, {"median_ms"}));
+        p99.push_back(ComputeNumber(t, {"p99_ms"}));
+        max.push_back(ComputeNumber(t, {"max_ms"}));
+        wrist_median.push_back(ComputeNumber(t, {"wrist", "median_ms"}));
+        wrist_p99.push_back(ComputeNumber(t, {"wrist", "p99_ms"}));
+        global_median.push_back(ComputeNumber(t, {"global", "median_ms"}));
+        global_max.push_back(ComputeNumber(t, {"global", "max_ms"}));
+      }
+    }
+    if (trials == 0) continue;
+    const double wrist_ms = Median(Finite(wrist_median));
+    loop.AddRow({MethodLabel(method), trials, steps, over, trials_over, Median(Finite(median)),
+                 MaxOf(p99), MaxOf(max), wrist_ms, MaxOf(wrist_p99),
+                 std::isfinite(wrist_ms) && wrist_ms > 0.0 ? BenchValue(1e3 / wrist_ms)
+                                                           : BenchValue(std::monostate{}),
+                 Median(Finite(global_median)), MaxOf(global_max)});
+  }
+  loop.SetCommand(command);
+  loop.AddNote(
+      "Wall time of each control step (perception + control law) on this machine: for "
+      "reporting, never for decisions. ODIL's global perception runs on a worker thread "
+      "and is used servo.global_latency_s after its frame (docs/servo.md, \"The global "
+      "camera off the loop\"), so its time is not in the step's; FGR+ICP's is. wrist "
+      "rate: 1000 / the median wrist time, the rate one core sustains for the wrist "
+      "estimate alone.");
+  loop.AddNote("Machine: " + CpuModel() + ", load " + LoadAverage() +
+               " (trials in parallel share the cores: run with --jobs 1 on an idle machine for "
+               "one core per trial)");
+  return loop;
+}
+
 Aggregate BuildTables(const fs::path& out, const Manifest& m, const std::vector<TrialId>& ids,
                       const std::map<std::string, std::string>& demo_failures,
                       const std::string& command, const std::string& throughput) {
@@ -627,7 +707,7 @@ Aggregate BuildTables(const fs::path& out, const Manifest& m, const std::vector<
     }
   }
   cells_table.SetCommand(command);
-  a.tables = {table2, per_method, cells_table};
+  a.tables = {table2, per_method, cells_table, LoopTable(m, a, command)};
   return a;
 }
 
