@@ -55,7 +55,8 @@ const robot::RobotDescription& Robot() {
 // too (issue 23). Tolerances: 1e-3 rad past a limit (a recorded encoder value may sit a hair
 // beyond a soft limit) and 10 % over the velocity limit (finite differences of recorded
 // states; the built-in demos reach at most 100 % of it, uncover_scissor).
-void CheckAgainstRobotLimits(const JointTrajectory& trajectory, const std::string& path) {
+void CheckAgainstRobotLimits(const JointTrajectory& trajectory, const std::string& path,
+                             const std::vector<int>& sample_lines) {
   constexpr double kPositionToleranceRad = 1e-3;
   constexpr double kVelocityFactor = 1.1;
   if (trajectory.size() < 2) {
@@ -69,9 +70,10 @@ void CheckAgainstRobotLimits(const JointTrajectory& trajectory, const std::strin
       for (int j = 0; j < kArmDof; ++j) {
         const robot::JointDescription& joint = arm.joints[static_cast<std::size_t>(j)];
         const double q = trajectory.q_rad[a][i][j];
-        const std::string where =
-            path + ": sample " + std::to_string(i) + " (t = " + FormatDouble(trajectory.t_s[i]) +
-            " s), " + robot::ToString(static_cast<Arm>(a)) + " joint " + std::to_string(j + 1);
+        const std::string where = path + ": line " + std::to_string(sample_lines[i]) + " (sample " +
+                                  std::to_string(i) + ", t = " + FormatDouble(trajectory.t_s[i]) +
+                                  " s), " + robot::ToString(static_cast<Arm>(a)) + " joint " +
+                                  std::to_string(j + 1);
         if (q < joint.lower_rad - kPositionToleranceRad ||
             q > joint.upper_rad + kPositionToleranceRad) {
           throw ConfigError(where + " at " + FormatDouble(q) + " rad is outside its limits [" +
@@ -159,6 +161,7 @@ JointTrajectory ReadTrajectoryCsv(const std::string& path) {
 
   JointTrajectory trajectory;
   std::vector<double> row(columns.size());
+  std::vector<int> sample_lines;  // The file line of each sample, for the limit checks.
   int line_number = 1;
   while (std::getline(in, line)) {
     ++line_number;
@@ -185,6 +188,7 @@ JointTrajectory ReadTrajectoryCsv(const std::string& path) {
                         FormatDouble(trajectory.t_s.back()) + " s (times must strictly increase)");
     }
     trajectory.t_s.push_back(row[0]);
+    sample_lines.push_back(line_number);
     size_t c = 1;
     for (int a = 0; a < kNumArms; ++a) {
       robot::ArmJoints q;
@@ -201,7 +205,7 @@ JointTrajectory ReadTrajectoryCsv(const std::string& path) {
   } catch (const std::invalid_argument& e) {
     throw ConfigError(path + ": " + e.what());
   }
-  CheckAgainstRobotLimits(trajectory, path);
+  CheckAgainstRobotLimits(trajectory, path, sample_lines);
   return trajectory;
 }
 

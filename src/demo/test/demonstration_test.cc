@@ -594,8 +594,8 @@ TEST_F(DemonstrationTest, TrajectoryTheRobotCouldNotPerformIsRefused) {
     return out.str();
   };
   WriteText(dir / "trajectory.csv", with_cell(7, 3, "50"));
-  ExpectLoadError(dir,
-                  {"trajectory.csv", "sample 5", "left joint 2", "50 rad", "outside its limits"});
+  ExpectLoadError(dir, {"trajectory.csv", "line 7 (sample 5, t = ", "left joint 2", "50 rad",
+                        "outside its limits"});
   // 25 rad/s between two samples 0.1 s apart: 2.5 rad more than the sample before, within the
   // limits of joint 5 ([-5.06, 5.06] rad, limit 6.98 rad/s).
   std::stringstream rows(good);
