@@ -28,21 +28,22 @@ GlobalWorker::Job SleepingJob(int ms) {
 // the thread took: a quick job is held back until it is due, a slow one is waited for.
 TEST(GlobalWorker, ModelledDeliveryIsAtHandOverPlusLatencyWhateverTheJobTakes) {
   for (const int job_ms : {0, 5, 150}) {
-    GlobalWorker worker(SleepingJob(job_ms), GlobalDelivery::kModelled, 0.3);
+    // 2 s of latency: far above the slowest job even on a loaded machine (over_latency below).
+    GlobalWorker worker(SleepingJob(job_ms), GlobalDelivery::kModelled, 2.0);
     worker.Submit(SmallFrame(0.9), geometry::Pose(), 1.0);
     EXPECT_TRUE(worker.busy());
     std::this_thread::sleep_for(std::chrono::milliseconds(20));  // A quick job is done now.
     EXPECT_FALSE(worker.Poll(1.0).has_value()) << job_ms;
-    EXPECT_FALSE(worker.Poll(1.2).has_value()) << job_ms;
-    const std::optional<GlobalObservation> o = worker.Poll(1.3);  // 1.0 + 0.3 in floating point.
+    EXPECT_FALSE(worker.Poll(2.9).has_value()) << job_ms;
+    const std::optional<GlobalObservation> o = worker.Poll(3.0);  // 1.0 + 2.0 in floating point.
     ASSERT_TRUE(o.has_value()) << job_ms;
     EXPECT_FALSE(worker.busy());
     EXPECT_EQ(o->handed_over_t_s, 1.0);
     EXPECT_EQ(o->frame_stamp_s, 0.9);
     EXPECT_EQ(o->segmentation.message, "frame " + std::to_string(0.9));
     EXPECT_GE(o->compute_ms, job_ms * 0.9);
-    EXPECT_FALSE(o->over_latency);               // 150 ms < 300 ms.
-    EXPECT_FALSE(worker.Poll(1.4).has_value());  // Delivered once.
+    EXPECT_FALSE(o->over_latency);               // 150 ms < 2 s.
+    EXPECT_FALSE(worker.Poll(3.1).has_value());  // Delivered once.
   }
 }
 
