@@ -4,6 +4,7 @@
 #include <cctype>
 #include <cstring>
 #include <iomanip>
+#include <optional>
 #include <sstream>
 
 #include "odil/sim/mujoco_conversions.h"
@@ -46,13 +47,30 @@ std::string ReplaceAll(std::string s, const std::string& from, const std::string
 }
 
 // Adds the texture image(s) and the material to the asset section.
+/// The one colour of a plain object (ObjectInstance::plain): its first material's base colour,
+/// as that material's print would have it.
+cv::Vec3d PlainColour(const ObjectInstance& inst) {
+  if (inst.object.materials.empty()) return {0.5, 0.5, 0.5};
+  TextureSpec spec = inst.object.materials.front().texture;
+  spec.seed += inst.texture_seed_offset;
+  if (spec.base_rgb[0] >= 0.0) return {spec.base_rgb[0], spec.base_rgb[1], spec.base_rgb[2]};
+  const cv::Vec3b c = GenerateTexture(spec).at<cv::Vec3b>(0, 0);
+  return {c[0] / 255.0, c[1] / 255.0, c[2] / 255.0};
+}
+
+/// `plain_rgb`: draw the material in this one colour, without its print (a plain object).
 void AddMaterial(const MaterialSpec& m, const std::string& full_name, std::uint64_t seed_offset,
-                 std::ostringstream& assets, GeneratedModel& out) {
+                 std::ostringstream& assets, GeneratedModel& out,
+                 const std::optional<cv::Vec3d>& plain_rgb = std::nullopt) {
   static const char* kFaces[] = {"fileright", "fileleft", "fileup", "filedown", "filefront",
                                  "fileback"};
   const std::string file_base = "tex_" + ReplaceAll(full_name, "/", "_");
   TextureSpec spec = m.texture;
   spec.seed += seed_offset;
+  if (plain_rgb) {
+    spec.pattern = TexturePattern::kUniform;
+    for (int k = 0; k < 3; ++k) spec.base_rgb[k] = (*plain_rgb)[k];
+  }
   if (m.cube) {
     assets << "    <texture name=\"" << full_name << "\" type=\"cube\"";
     for (int face = 0; face < 6; ++face) {
@@ -284,8 +302,10 @@ GeneratedModel GenerateWorldMjcf(const robot::RobotDescription& robot,
   std::vector<MjcfSourceSpan> asset_spans, world_spans;
   for (const ObjectInstance& inst : scene.objects) {
     const int assets_before = LineCount(assets.str());
+    const std::optional<cv::Vec3d> plain_rgb =
+        inst.plain ? std::optional<cv::Vec3d>(PlainColour(inst)) : std::nullopt;
     for (const MaterialSpec& m : inst.object.materials) {
-      AddMaterial(m, inst.name + "/" + m.name, inst.texture_seed_offset, assets, out);
+      AddMaterial(m, inst.name + "/" + m.name, inst.texture_seed_offset, assets, out, plain_rgb);
     }
     asset_spans.push_back({assets_before, LineCount(assets.str()) - assets_before, inst.name,
                            "materials", inst.object.source, 0});

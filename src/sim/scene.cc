@@ -210,7 +210,7 @@ SceneDescription LoadScene(const std::string& name_or_path) {
   std::set<std::string> names;
   for (std::size_t i = 0; i < objects.size(); ++i) {
     const YamlNode o = objects[i];
-    o.CheckKeys({"name", "file", "pose", "task_object", "texture_seed_offset"});
+    o.CheckKeys({"name", "file", "pose", "task_object", "texture_seed_offset", "print"});
     ObjectInstance inst;
     inst.name = o["name"].AsString();
     if (inst.name.find_first_of(" /\"<>&") != std::string::npos) {
@@ -225,9 +225,17 @@ SceneDescription LoadScene(const std::string& name_or_path) {
     inst.X_RO = ReadPose(o["pose"]);
     inst.task_object = o.BoolOr("task_object", false);
     inst.texture_seed_offset = static_cast<std::uint64_t>(o.IntOr("texture_seed_offset", 0));
+    inst.plain = ReadPlainPrint(o);
     s.objects.push_back(std::move(inst));
   }
   return s;
+}
+
+bool ReadPlainPrint(const config::YamlNode& object_entry) {
+  const std::string print = object_entry.StringOr("print", "as_designed");
+  if (print == "as_designed") return false;
+  if (print == "none") return true;
+  object_entry["print"].Fail("expected as_designed or none (a plain object: one colour, no print)");
 }
 
 }  // namespace odil::sim

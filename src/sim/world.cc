@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <set>
 #include <stdexcept>
 
 #include "odil/config/yaml_node.h"
@@ -172,6 +173,15 @@ World::World(robot::RobotDescription robot, SceneDescription scene, WorldOptions
       reading_rng_(options_.seed ^ 0x5EAD1165ull) {
   options_.Validate();
   robot_.Validate();
+  if (options_.plain_task_objects) {
+    std::set<std::string> task_kinds;
+    for (const ObjectInstance& o : scene_.objects) {
+      if (o.task_object) task_kinds.insert(o.object.type_name);
+    }
+    for (ObjectInstance& o : scene_.objects) {
+      if (o.task_object || task_kinds.count(o.object.type_name) > 0) o.plain = true;
+    }
+  }
   // Camera slots: the global camera, then every mounted camera.
   std::vector<CameraSlot> slots;
   {
@@ -330,6 +340,8 @@ std::string World::LabDescription() const {
                   r.cameras.focal_error_sigma, r.cameras.principal_point_sigma_px);
     out += text;
   }
+  // Not the robot, but what the demo's images show: a trial must see the same kind of object.
+  if (options_.plain_task_objects) out += "; plain task objects";
   return out;
 }
 

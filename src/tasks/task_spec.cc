@@ -341,7 +341,7 @@ TaskSpec ParseTask(const std::string& yaml_text, const std::string& source) {
   if (!objects.IsDefined() || objects.size() == 0) objects.Fail("a task needs objects");
   for (std::size_t i = 0; i < objects.size(); ++i) {
     const YamlNode o = objects[i];
-    o.CheckKeys({"name", "file", "pose", "task_object", "texture_seed_offset"});
+    o.CheckKeys({"name", "file", "pose", "task_object", "texture_seed_offset", "print"});
     sim::ObjectInstance inst;
     inst.name = o["name"].AsString();
     if (inst.name.empty() || inst.name.find_first_of(" /\"<>&") != std::string::npos) {
@@ -360,6 +360,7 @@ TaskSpec ParseTask(const std::string& yaml_text, const std::string& source) {
     const int offset = o.IntOr("texture_seed_offset", 0);
     if (offset < 0) o["texture_seed_offset"].Fail("expected a non-negative integer");
     inst.texture_seed_offset = static_cast<std::uint64_t>(offset);
+    inst.plain = sim::ReadPlainPrint(o);
     t.scene.objects.push_back(std::move(inst));
   }
 

@@ -306,6 +306,7 @@ void AddDistractors(const TaskSpec& task, const ClutterOptions& clutter, SplitMi
     if (k == 0) {
       inst.object = target.object;
       inst.texture_seed_offset = target.texture_seed_offset + 1000 + rng.Next() % 1000;
+      inst.plain = target.plain;  // A plain object's look-alike is plain, in another colour.
     } else {
       const std::string file = std::string("objects/") + kObjects[rng.Index(std::size(kObjects))] + ".yaml";
       inst.object = sim::LoadObject((std::filesystem::path(robot::AssetDir()) / file).string());

@@ -439,6 +439,7 @@ void Visit(Fields& f, sim::RealityOptions& o) {
 void Visit(Fields& f, sim::WorldOptions& o) {
   f.Number("control_period_s", o.control_period_s, Closed(0.005, 1.0), "s");
   f.Flag("sensor_noise", o.sensor_noise);
+  f.Flag("plain_task_objects", o.plain_task_objects);
   f.Section(
       "reality", [&] { Visit(f, o.reality); }, [&] { o.reality.Validate(); });
   f.Section("wrist_calibration_error", [&] { Visit(f, o.wrist_calibration_error); });

@@ -72,6 +72,7 @@ struct BenchTasksArgs {
   std::string shard;
   std::string out;
   std::string config;  // --config FILE (docs/config.md); empty: the defaults.
+  std::string objects = "printed";  // --objects: printed, or plain (world.plain_task_objects).
   bool force = false;
   bool quiet = false;
   bool verbose = false;
@@ -173,7 +174,11 @@ Manifest ManifestFromArgs(const BenchTasksArgs& args) {
     m.shard_count = n;
   }
   m.trial_reports = !args.no_trial_reports;
-  m.config = trial::DumpTrialConfig(BenchConfig(LoadConfigOrDefaults(args.config)));
+  trial::TrialOptions configured = LoadConfigOrDefaults(args.config);
+  // Plain task objects (issue 21) are a setting of the world, so that the demos, every trial
+  // and a resume see them through the manifest's config.
+  if (args.objects == "plain") configured.world.plain_task_objects = true;
+  m.config = trial::DumpTrialConfig(BenchConfig(configured));
   // What this writes, the resume, the trials and the merge read back (bench_folder.h): a refusal
   // here means that reader's lists disagree with the tasks / trial modules, a programmer's bug.
   try {
@@ -785,6 +790,7 @@ std::string CommandLine(const BenchTasksArgs& args, const Manifest& m) {
   if (m.shard_count > 1) argv.insert(argv.end(), {"--shard", args.shard});
   if (args.jobs > 0) argv.insert(argv.end(), {"--jobs", std::to_string(args.jobs)});
   if (!args.config.empty()) argv.insert(argv.end(), {"--config", args.config});
+  if (args.objects != "printed") argv.insert(argv.end(), {"--objects", args.objects});
   argv.insert(argv.end(), {"--out", args.out});
   return ShellJoin(argv);
 }
@@ -926,6 +932,10 @@ void RegisterBenchTasks(CLI::App& bench) {
     cmd->add_option("--jobs", args->jobs,
                     "Trials run in parallel processes, 1-256 (default: the number of cores)")
         ->check(CLI::Range(1, 256));
+    cmd->add_option("--objects", args->objects,
+                    "printed (the objects' own print) or plain: the task objects and their "
+                    "look-alikes in one colour, no print (world.plain_task_objects, issue 21)")
+        ->check(CLI::IsMember({"printed", "plain"}));
     cmd->add_option("--shard", args->shard, "Run only slice i of n (1-based, e.g. 2/4); merge with tasks-merge");
     cmd->add_option("--out", args->out, "Benchmark folder (resumed if it holds the same benchmark)")->required();
     AddConfigOption(*cmd, &args->config)->description(

@@ -8,6 +8,10 @@
 #include <vector>
 
 #include "odil/geometry/pose.h"
+
+namespace odil::config {
+class YamlNode;
+}
 #include "odil/sim/textures.h"
 
 namespace odil::sim {
@@ -40,6 +44,11 @@ struct ObjectInstance {
   geometry::Pose X_RO;        ///< Initial pose of the object frame in the robot frame.
   bool task_object = false;   ///< Labelled in the masks.
   std::uint64_t texture_seed_offset = 0;  ///< Added to the materials' seeds (variants).
+  /// Plain (issue 21): every material of the object is drawn in one colour with no print, the
+  /// colour chosen from its first material's seed (plus texture_seed_offset), so a plain
+  /// look-alike with another offset has another colour. `print: none` in a scene or task
+  /// file's object entry; world.plain_task_objects sets it for the task objects.
+  bool plain = false;
 };
 
 struct LightSpec {
@@ -78,6 +87,9 @@ struct SceneDescription {
 SceneDescription LoadScene(const std::string& name_or_path);
 /// Loads an object description (YAML + the MJCF fragment it names, relative to the YAML).
 ObjectDescription LoadObject(const std::string& yaml_path);
+/// The `print` key of a scene or task file's object entry: "as_designed" (default) or "none"
+/// (plain, ObjectInstance::plain). Throws config::ConfigError naming the key otherwise.
+bool ReadPlainPrint(const config::YamlNode& object_entry);
 /// Names of the built-in scenes.
 std::vector<std::string> BuiltinSceneNames();
 

@@ -92,6 +92,11 @@ struct WorldOptions {
   /// The effects of real hardware (reality.h, docs/reality-gap.md); RealityOptions::Ideal()
   /// for the ideal world.
   RealityOptions reality;
+  /// Plain task objects (issue 21): the task objects, and every object of the same kind (the
+  /// look-alike distractor), are drawn in one colour with no print (ObjectInstance::plain).
+  /// A demo records it in its lab (LabDescription); a trial in the other kind of world is
+  /// refused.
+  bool plain_task_objects = false;
   void Validate() const;
 };
 

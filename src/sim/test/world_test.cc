@@ -141,6 +141,47 @@ TEST_F(WorldTest, TaskMaskCoversExactlyTheTaskObject) {
   }
 }
 
+// Plain task objects (issue 21): the print goes, the shape and the look-alike's other colour stay.
+TEST(World, PlainTaskObjectsLoseTheirPrint) {
+  // The grey-level spread inside the task mask of the global camera's image, away from the
+  // silhouette (eroded), where only the print (and shading between faces) varies.
+  auto print_contrast = [](World& world) {
+    const Capture cap = world.CaptureCamera(0, true);
+    cv::Mat grey, inner;
+    cv::cvtColor(cap.frame.rgb, grey, cv::COLOR_RGB2GRAY);
+    cv::erode(cap.task_mask, inner, cv::Mat(), cv::Point(-1, -1), 3);
+    // The share of those pixels on an intensity edge: a print is edges everywhere; a plain
+    // object's only edges are the lines where two of its faces meet.
+    cv::Mat laplacian, edges;
+    cv::Laplacian(grey, laplacian, CV_32F);
+    cv::compare(cv::abs(laplacian), 8.0, edges, cv::CMP_GT);
+    edges &= inner;
+    const int inside = cv::countNonZero(inner);
+    return std::make_pair(static_cast<double>(cv::countNonZero(edges)) / std::max(1, inside),
+                          inside);
+  };
+  SceneDescription scene = LoadScene("default");
+  World printed(robot::DefaultRobotDescription(), scene, NoiselessOptions());
+  WorldOptions plain_options = NoiselessOptions();
+  plain_options.plain_task_objects = true;
+  World plain(robot::DefaultRobotDescription(), scene, plain_options);
+  const auto [printed_contrast, printed_px] = print_contrast(printed);
+  const auto [plain_contrast, plain_px] = print_contrast(plain);
+  ASSERT_GT(printed_px, 500);
+  EXPECT_EQ(plain_px, printed_px) << "the same shape, the same pixels";
+  // Measured: 0.44 printed, 0.02 plain.
+  std::printf("edge share inside the task mask: printed %.3f, plain %.3f\n", printed_contrast,
+              plain_contrast);
+  EXPECT_GT(printed_contrast, 0.2);
+  EXPECT_LT(plain_contrast, 0.1 * printed_contrast);
+  EXPECT_NE(plain.LabDescription().find("plain task objects"), std::string::npos);
+  EXPECT_EQ(printed.LabDescription().find("plain"), std::string::npos);
+  // `print: none` on one object of a scene file does the same for that object alone.
+  scene.objects[*scene.FindObject("box")].plain = true;
+  World by_entry(robot::DefaultRobotDescription(), scene, NoiselessOptions());
+  EXPECT_NEAR(print_contrast(by_entry).first, plain_contrast, 0.01);
+}
+
 TEST(World, PositionServoReachesTarget) {
   World world(robot::DefaultRobotDescription(), LoadScene("default"), NoiselessOptions());
   SimRobot robot(&world);

@@ -134,6 +134,10 @@ TEST(TaskSpec, YamlErrorsNameTheField) {
        "file: objects/rack.yaml",
        "file: objects/no_rack.yaml",
        {"scene.objects[0].file"}},
+      {"print",
+       "file: objects/rack.yaml",
+       "file: objects/rack.yaml, print: plain",
+       {"scene.objects[0].print", "expected as_designed or none"}},
       // Read as an empty file before YamlNode::LoadFile refused folders (docs/bad-inputs.md).
       {"object file is a folder",
        "file: objects/rack.yaml",
@@ -175,6 +179,22 @@ TEST(TaskSpec, YamlErrorsNameTheField) {
       }
     }
   }
+}
+
+// `print: none` (issue 21): the object is plain; the default is the object file's print.
+TEST(TaskSpec, PrintNoneMakesAnObjectPlain) {
+  const std::string path = BuiltinPath("lift_rack");
+  const std::string good = ReadFile(path);
+  const TaskSpec printed = ParseTask(good, path);
+  for (const sim::ObjectInstance& o : printed.scene.objects) EXPECT_FALSE(o.plain) << o.name;
+  std::string text = good;
+  const std::string from = "file: objects/rack.yaml";
+  ASSERT_NE(text.find(from), std::string::npos);
+  text.replace(text.find(from), from.size(), from + ", print: none");
+  const TaskSpec plain = ParseTask(text, path);
+  EXPECT_TRUE(plain.scene.objects[*plain.scene.FindObject("rack")].plain);
+  text.replace(text.find("print: none"), 11, "print: as_designed");
+  EXPECT_FALSE(ParseTask(text, path).scene.objects[*plain.scene.FindObject("rack")].plain);
 }
 
 }  // namespace

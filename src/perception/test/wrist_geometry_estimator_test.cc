@@ -1,0 +1,143 @@
+// WristGeometryEstimator on ray-cast plain boxes (synthetic_scene.h): the shape alone recovers
+// a known camera motion; a flat patch is reported as observing 3 directions and keeps the guess
+// along the other 3; bad input gives statuses.
+
+#include "odil/perception/wrist_geometry_estimator.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Eigenvalues>
+#include <cmath>
+
+#include "odil/geometry/so3.h"
+#include "synthetic_scene.h"
+
+namespace odil::perception {
+namespace {
+
+using geometry::Pose;
+using test::LookAt;
+using test::SynthBox;
+
+// A plain (one colour, texture 0) 6 x 4 x 3 cm box on the table at the origin.
+SynthBox PlainBox() {
+  SynthBox b;
+  b.half = Eigen::Vector3d(0.03, 0.02, 0.015);
+  b.X_WB = Pose(geometry::RotZ(0.3), Eigen::Vector3d(0.0, 0.0, 0.015));
+  b.faces.fill(cv::Vec3b(60, 90, 200));
+  b.texture = 0;
+  return b;
+}
+
+// A wrist camera 22 cm from the box, looking down at ~50°, so that the top and two sides show.
+Pose BottleneckCamera() {
+  return LookAt(Eigen::Vector3d(0.12, 0.08, 0.17), Eigen::Vector3d(0.0, 0.0, 0.01));
+}
+
+// The camera moved by a small motion in its own frame.
+Pose Moved(const Pose& X_WC, const Eigen::Vector3d& t_C, const Eigen::Vector3d& theta_u_C) {
+  return X_WC * Pose(geometry::ExpSO3(theta_u_C), t_C);
+}
+
+double Degrees(double rad) { return rad * 180.0 / M_PI; }
+
+TEST(WristGeometryEstimator, ShapeAloneRecoversTheCameraMotion) {
+  const SynthBox box = PlainBox();
+  const test::View bottleneck = test::RenderView({box}, 0, 1, BottleneckCamera());
+  const Pose X_WCw = Moved(BottleneckCamera(), Eigen::Vector3d(0.012, -0.008, 0.01),
+                           Eigen::Vector3d(0.03, -0.04, 0.06));
+  const test::View live = test::RenderView({box}, 0, 2, X_WCw);
+  // The true δ = X_CwCwB, and a guess off by 8 mm / 2.5°, the size of a stage-1 prior's error.
+  const Pose truth = X_WCw.inverse() * BottleneckCamera();
+  const Pose guess(geometry::ExpSO3(Eigen::Vector3d(0.0, 0.03, -0.03)) * truth.rotation(),
+                   truth.translation() + Eigen::Vector3d(0.006, -0.004, 0.003));
+  const WristGeometryEstimator estimator(bottleneck.frame, bottleneck.mask);
+  const WristGeometryEstimate e = estimator.Estimate(live.frame, guess);
+  ASSERT_TRUE(e.ok()) << e.message;
+  EXPECT_EQ(e.observed_dofs, 6) << e.unobserved;
+  EXPECT_GT(e.fitness, 0.8);
+  EXPECT_LT(e.rmse_m, 0.0015);
+  // At the object (the error of δ's translation also mixes in the rotation's lever arm).
+  const Eigen::Vector3d c_CwB = bottleneck.X_CO.translation();
+  EXPECT_LT((e.X_CwCwB * c_CwB - truth * c_CwB).norm(), 0.001);
+  EXPECT_LT(Degrees(geometry::RotationDistance(e.X_CwCwB, truth)), 0.5);
+  // The guess was 7.8 mm off at the object: the registration did the work.
+  EXPECT_GT((guess * c_CwB - truth * c_CwB).norm(), 0.007);
+  // The covariance is positive definite and claims sub-millimetre precision.
+  const Eigen::SelfAdjointEigenSolver<geometry::Matrix6d> eig(e.covariance);
+  EXPECT_GT(eig.eigenvalues().minCoeff(), 0.0);
+  EXPECT_LT(std::sqrt(e.covariance.topLeftCorner<3, 3>().trace()), 0.01);
+}
+
+TEST(WristGeometryEstimator, FlatPatchObservesThreeDirectionsAndKeepsTheGuessInPlane) {
+  // A large box seen from straight above, its mask shrunk to the inside of the top face: a plane
+  // fixes its normal's translation and the two tilts, nothing else.
+  SynthBox slab = PlainBox();
+  slab.half = Eigen::Vector3d(0.2, 0.2, 0.015);
+  slab.X_WB = Pose(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.0, 0.0, 0.015));
+  const Pose X_WCb = LookAt(Eigen::Vector3d(0.0, 0.001, 0.25), Eigen::Vector3d::Zero());
+  test::View bottleneck = test::RenderView({slab}, 0, 1, X_WCb);
+  cv::Mat inner = cv::Mat::zeros(bottleneck.mask.size(), CV_8UC1);
+  inner(cv::Rect(220, 140, 200, 200)).setTo(255);
+  bottleneck.mask &= inner;
+  const Pose X_WCw = Moved(X_WCb, Eigen::Vector3d(0.004, 0.003, 0.006), Eigen::Vector3d::Zero());
+  const test::View live = test::RenderView({slab}, 0, 2, X_WCw);
+  const Pose truth = X_WCw.inverse() * X_WCb;
+  // The guess is 5 mm off in the plane (along Cw's x) and 4 mm off along the normal.
+  const Pose guess(truth.rotation(), truth.translation() + Eigen::Vector3d(0.005, 0.0, 0.004));
+  const WristGeometryEstimator estimator(bottleneck.frame, bottleneck.mask);
+  const WristGeometryEstimate e = estimator.Estimate(live.frame, guess);
+  ASSERT_TRUE(e.ok()) << e.message;
+  EXPECT_EQ(e.observed_dofs, 3) << e.unobserved;
+  EXPECT_NE(e.unobserved.find("translation along"), std::string::npos) << e.unobserved;
+  EXPECT_NE(e.unobserved.find("rotation about"), std::string::npos) << e.unobserved;
+  const Eigen::Vector3d error = e.X_CwCwB.translation() - truth.translation();
+  EXPECT_LT(std::abs(error.z()), 0.001) << "the normal's offset is observed";
+  EXPECT_NEAR(error.x(), 0.005, 0.001) << "the in-plane offset is held at the guess";
+  // The covariance says which is which.
+  EXPECT_LT(std::sqrt(e.covariance(2, 2)), 0.002);
+  EXPECT_GT(std::sqrt(e.covariance(0, 0)), 0.05);  // unobserved_std_m
+}
+
+TEST(WristGeometryEstimator, BadInputGivesStatuses) {
+  const SynthBox box = PlainBox();
+  const test::View bottleneck = test::RenderView({box}, 0, 1, BottleneckCamera());
+  const WristGeometryEstimator estimator(bottleneck.frame, bottleneck.mask);
+  // A guess that puts the object 50 cm to the side: nothing there to register.
+  const Pose away(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.5, 0.0, 0.0));
+  const WristGeometryEstimate far = estimator.Estimate(bottleneck.frame, away);
+  EXPECT_EQ(far.status, WristGeometryStatus::kTooFewPoints) << far.message;
+  EXPECT_NE(far.message.find("out of view"), std::string::npos) << far.message;
+  const Pose nan(Eigen::Quaterniond::Identity(), Eigen::Vector3d(NAN, 0.0, 0.0));
+  EXPECT_EQ(estimator.Estimate(bottleneck.frame, nan).status, WristGeometryStatus::kInvalidInput);
+  camera::RgbdFrame broken = bottleneck.frame;
+  broken.depth_m = cv::Mat();
+  EXPECT_EQ(estimator.Estimate(broken, Pose::Identity()).status,
+            WristGeometryStatus::kInvalidInput);
+  // A live view of another shape where the object should be: refused as a poor fit.
+  SynthBox other = box;
+  other.half = Eigen::Vector3d(0.012, 0.05, 0.03);
+  const test::View wrong = test::RenderView({other}, 0, 2, BottleneckCamera());
+  const WristGeometryEstimate poor = estimator.Estimate(wrong.frame, Pose::Identity());
+  EXPECT_EQ(poor.status, WristGeometryStatus::kPoorFit) << poor.message;
+  // An empty bottleneck mask is a load-time error.
+  EXPECT_THROW(
+      WristGeometryEstimator(bottleneck.frame, cv::Mat::zeros(bottleneck.mask.size(), CV_8UC1)),
+      std::invalid_argument);
+}
+
+TEST(WristGeometryEstimator, DeltaFromBottleneckInvertsEquation3) {
+  const Pose X_RE(geometry::ExpSO3(Eigen::Vector3d(0.1, -0.2, 0.3)),
+                  Eigen::Vector3d(0.4, 0.1, 0.2));
+  const Pose X_ECw(geometry::ExpSO3(Eigen::Vector3d(0.0, 0.1, 1.5)),
+                   Eigen::Vector3d(0.07, 0.0, 0.02));
+  const Pose delta(geometry::ExpSO3(Eigen::Vector3d(0.02, 0.03, -0.05)),
+                   Eigen::Vector3d(0.01, -0.02, 0.005));
+  const Pose X_RBt = X_RE * X_ECw * delta * X_ECw.inverse();  // Eq. (3).
+  const Pose back = WristDeltaFromBottleneck(X_RE, X_ECw, X_RBt);
+  EXPECT_LT(geometry::TranslationDistance(back, delta), 1e-12);
+  EXPECT_LT(geometry::RotationDistance(back, delta), 1e-12);
+}
+
+}  // namespace
+}  // namespace odil::perception

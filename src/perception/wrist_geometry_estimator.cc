@@ -1,0 +1,309 @@
+#include "odil/perception/wrist_geometry_estimator.h"
+
+#include <open3d/geometry/KDTreeFlann.h>
+#include <open3d/geometry/KDTreeSearchParam.h>
+#include <open3d/geometry/PointCloud.h>
+#include <open3d/pipelines/registration/Registration.h>
+#include <open3d/pipelines/registration/TransformationEstimation.h>
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+
+#include "odil/camera/point_cloud.h"
+#include "odil/geometry/so3.h"
+#include "odil/perception/random_seed.h"
+#include "open3d_convert.h"
+
+namespace odil::perception {
+namespace {
+
+namespace reg = open3d::pipelines::registration;
+using geometry::Matrix6d;
+using geometry::Pose;
+using geometry::Vector6d;
+using O3dCloud = open3d::geometry::PointCloud;
+
+void Require(bool ok, const char* what) {
+  if (!ok) throw std::invalid_argument(std::string("WristGeometryOptions.") + what);
+}
+
+Eigen::Matrix3d Skew(const Eigen::Vector3d& v) {
+  Eigen::Matrix3d m;
+  m << 0.0, -v.z(), v.y(), v.z(), 0.0, -v.x(), -v.y(), v.x(), 0.0;
+  return m;
+}
+
+std::vector<Eigen::Vector3d> Downsampled(const std::vector<Eigen::Vector3d>& points,
+                                         double voxel_m) {
+  O3dCloud cloud;
+  cloud.points_ = points;
+  return cloud.VoxelDownSample(voxel_m)->points_;
+}
+
+Eigen::Matrix4d ToMatrix(const Pose& X) {
+  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
+  T.topLeftCorner<3, 3>() = X.rotation().toRotationMatrix();
+  T.topRightCorner<3, 1>() = X.translation();
+  return T;
+}
+
+Pose FromMatrix(const Eigen::Matrix4d& T) {
+  return Pose(Eigen::Quaterniond(T.topLeftCorner<3, 3>()).normalized(), T.topRightCorner<3, 1>());
+}
+
+std::string Direction(const char* what, const Eigen::Vector3d& axis) {
+  char text[96];
+  const Eigen::Vector3d a = axis.normalized();
+  std::snprintf(text, sizeof(text), "%s (%.2f, %.2f, %.2f)", what, a.x(), a.y(), a.z());
+  return text;
+}
+
+}  // namespace
+
+const char* ToString(WristGeometryStatus status) {
+  switch (status) {
+    case WristGeometryStatus::kOk:
+      return "kOk";
+    case WristGeometryStatus::kInvalidInput:
+      return "kInvalidInput";
+    case WristGeometryStatus::kTooFewPoints:
+      return "kTooFewPoints";
+    case WristGeometryStatus::kPoorFit:
+      return "kPoorFit";
+    case WristGeometryStatus::kUnobservable:
+      return "kUnobservable";
+  }
+  return "?";
+}
+
+void WristGeometryOptions::Validate() const {
+  Require(fine_voxel_m > 0.0 && coarse_voxel_m >= fine_voxel_m && coarse_voxel_m <= 0.05,
+          "voxels: need 0 < fine_voxel_m <= coarse_voxel_m <= 0.05 m");
+  Require(normal_radius_m > fine_voxel_m, "normal_radius_m must be > fine_voxel_m");
+  Require(fine_correspondence_m > 0.0 && coarse_correspondence_m >= fine_correspondence_m,
+          "correspondences: need 0 < fine_correspondence_m <= coarse_correspondence_m");
+  Require(coarse_max_iterations >= 1 && fine_max_iterations >= 1,
+          "coarse_max_iterations / fine_max_iterations must be >= 1");
+  Require(crop_margin_m >= 0.0, "crop_margin_m must be >= 0");
+  Require(live_stride >= 1 && live_stride <= 16, "live_stride must be in [1, 16]");
+  Require(min_depth_m >= 0.0 && max_depth_m > min_depth_m, "need 0 <= min_depth_m < max_depth_m");
+  Require(min_points >= 6, "min_points must be >= 6");
+  Require(min_fitness > 0.0 && min_fitness <= 1.0, "min_fitness must be in (0, 1]");
+  Require(max_rmse_m > 0.0, "max_rmse_m must be > 0");
+  Require(min_sigma_m > 0.0, "min_sigma_m must be > 0");
+  Require(correlation_factor >= 1.0, "correlation_factor must be >= 1");
+  Require(min_information_fraction >= 0.0 && min_information_fraction < 1.0,
+          "min_information_fraction must be in [0, 1)");
+  Require(max_observed_std_m > 0.0 && unobserved_std_m > max_observed_std_m,
+          "need 0 < max_observed_std_m < unobserved_std_m");
+  Require(min_observed_dofs >= 1 && min_observed_dofs <= 6, "min_observed_dofs must be in [1, 6]");
+}
+
+WristGeometryEstimator::WristGeometryEstimator(const camera::RgbdFrame& bottleneck,
+                                               const cv::Mat& bottleneck_mask,
+                                               const WristGeometryOptions& options)
+    : options_(options) {
+  options_.Validate();
+  std::string why;
+  if (!camera::ValidateFrame(bottleneck, &why)) {
+    throw std::invalid_argument("WristGeometryEstimator: bottleneck frame: " + why);
+  }
+  if (!camera::ValidateMask(bottleneck_mask, bottleneck.intrinsics, &why)) {
+    throw std::invalid_argument("WristGeometryEstimator: bottleneck mask: " + why);
+  }
+  UseOneLibraryThread();
+  const camera::PointCloud object = camera::DepthToPointCloud(
+      bottleneck, bottleneck_mask, 1, options_.min_depth_m, options_.max_depth_m);
+  if (object.empty()) {
+    throw std::invalid_argument(
+        "WristGeometryEstimator: the bottleneck mask has no pixel with valid depth");
+  }
+  p_CwB_ = Downsampled(object.points, options_.fine_voxel_m);
+  p_CwB_coarse_ = Downsampled(object.points, options_.coarse_voxel_m);
+  for (const Eigen::Vector3d& p : p_CwB_) centroid_CwB_ += p;
+  centroid_CwB_ /= static_cast<double>(p_CwB_.size());
+  double sum2 = 0.0;
+  for (const Eigen::Vector3d& p : p_CwB_) sum2 += (p - centroid_CwB_).squaredNorm();
+  radius_m_ = std::max(options_.fine_voxel_m, std::sqrt(sum2 / static_cast<double>(p_CwB_.size())));
+}
+
+WristGeometryEstimate WristGeometryEstimator::Estimate(const camera::RgbdFrame& live,
+                                                       const Pose& X_CwCwB_guess) const {
+  const internal::Stopwatch clock;
+  WristGeometryEstimate out;
+  const WristGeometryOptions& o = options_;
+  auto done = [&](WristGeometryStatus status, std::string message) {
+    out.status = status;
+    out.message = std::move(message);
+    out.total_ms = clock.ElapsedMs();
+    if (!out.ok()) {
+      out.X_CwCwB = Pose::Identity();
+      out.covariance.setZero();
+    }
+    return out;
+  };
+  std::string why;
+  if (!camera::ValidateFrame(live, &why)) {
+    return done(WristGeometryStatus::kInvalidInput, "live wrist frame: " + why);
+  }
+  if (!X_CwCwB_guess.translation().allFinite() || !X_CwCwB_guess.rotation().coeffs().allFinite()) {
+    return done(WristGeometryStatus::kInvalidInput, "the guess is not finite");
+  }
+  out.num_bottleneck_points = static_cast<int>(p_CwB_.size());
+  if (out.num_bottleneck_points < o.min_points) {
+    return done(WristGeometryStatus::kTooFewPoints,
+                "the bottleneck object has " + std::to_string(out.num_bottleneck_points) +
+                    " points with depth (needs " + std::to_string(o.min_points) + ")");
+  }
+  UseOneLibraryThread();
+  try {
+    // The live points near where the guess puts the object.
+    Eigen::AlignedBox3d box;
+    for (const Eigen::Vector3d& p : p_CwB_coarse_) box.extend(X_CwCwB_guess * p);
+    box.min().array() -= o.crop_margin_m;
+    box.max().array() += o.crop_margin_m;
+    const camera::PointCloud all =
+        camera::DepthToPointCloud(live, cv::Mat(), o.live_stride, o.min_depth_m, o.max_depth_m);
+    O3dCloud target;
+    for (const Eigen::Vector3d& p : all.points) {
+      if (box.contains(p)) target.points_.push_back(p);
+    }
+    std::shared_ptr<O3dCloud> fine = target.VoxelDownSample(o.fine_voxel_m);
+    out.num_live_points = static_cast<int>(fine->points_.size());
+    if (out.num_live_points < o.min_points) {
+      return done(WristGeometryStatus::kTooFewPoints,
+                  "the live wrist depth has " + std::to_string(out.num_live_points) +
+                      " points where the object should be (needs " + std::to_string(o.min_points) +
+                      "): it is out of view or has no depth");
+    }
+    // Normals facing the camera (the origin of Cw): point-to-plane needs only their line, but a
+    // consistent sign keeps the residuals' sign meaningful.
+    fine->EstimateNormals(open3d::geometry::KDTreeSearchParamHybrid(o.normal_radius_m, 30), false);
+    fine->OrientNormalsTowardsCameraLocation(Eigen::Vector3d::Zero());
+
+    // Coarse then fine point-to-plane ICP, bottleneck (source) onto live (target): T = δ.
+    O3dCloud source_coarse, source_fine;
+    source_coarse.points_ = p_CwB_coarse_;
+    source_fine.points_ = p_CwB_;
+    const reg::TransformationEstimationPointToPlane point_to_plane;
+    const reg::RegistrationResult coarse = reg::RegistrationICP(
+        source_coarse, *fine, o.coarse_correspondence_m, ToMatrix(X_CwCwB_guess), point_to_plane,
+        reg::ICPConvergenceCriteria(1e-7, 1e-7, o.coarse_max_iterations));
+    const reg::RegistrationResult result = reg::RegistrationICP(
+        source_fine, *fine, o.fine_correspondence_m, coarse.transformation_, point_to_plane,
+        reg::ICPConvergenceCriteria(1e-8, 1e-8, o.fine_max_iterations));
+    const Pose X_icp = FromMatrix(result.transformation_);
+    if (!X_icp.translation().allFinite() || !X_icp.rotation().coeffs().allFinite()) {
+      return done(WristGeometryStatus::kPoorFit, "the registration diverged");
+    }
+
+    // The information matrix at the solution, in object-centred coordinates ξ' = [δu; δθ]:
+    // δu moves the object's centroid, δθ turns it about the centroid, so that a turn and a
+    // shift are told apart by the object's shape rather than by its distance from the camera.
+    const Eigen::Vector3d c_Cw = X_icp * centroid_CwB_;
+    open3d::geometry::KDTreeFlann tree(*fine);
+    Matrix6d H = Matrix6d::Zero();
+    double sum_r2 = 0.0;
+    int matched = 0;
+    std::vector<int> index(1);
+    std::vector<double> distance2(1);
+    for (const Eigen::Vector3d& p_CwB : p_CwB_) {
+      const Eigen::Vector3d p = X_icp * p_CwB;
+      if (tree.SearchHybrid(p, o.fine_correspondence_m, 1, index, distance2) < 1) continue;
+      const Eigen::Vector3d& q = fine->points_[static_cast<std::size_t>(index[0])];
+      const Eigen::Vector3d& n = fine->normals_[static_cast<std::size_t>(index[0])];
+      const double r = n.dot(p - q);
+      Vector6d J;
+      J.head<3>() = n;
+      J.tail<3>() = (p - c_Cw).cross(n);
+      H += J * J.transpose();
+      sum_r2 += r * r;
+      ++matched;
+    }
+    out.num_correspondences = matched;
+    out.fitness = static_cast<double>(matched) / static_cast<double>(p_CwB_.size());
+    out.rmse_m = matched > 0 ? std::sqrt(sum_r2 / matched) : 0.0;
+    char text[256];
+    if (out.fitness < o.min_fitness || out.rmse_m > o.max_rmse_m) {
+      std::snprintf(text, sizeof(text),
+                    "the shape does not fit: %d of %d object points (fitness %.2f, needs %.2f) "
+                    "have a live surface within %.0f mm, RMS %.1f mm (limit %.1f mm)",
+                    matched, out.num_bottleneck_points, out.fitness, o.min_fitness,
+                    1e3 * o.fine_correspondence_m, 1e3 * out.rmse_m, 1e3 * o.max_rmse_m);
+      return done(WristGeometryStatus::kPoorFit, text);
+    }
+    const double sigma =
+        std::max(o.min_sigma_m, matched > 6 ? std::sqrt(sum_r2 / (matched - 6)) : o.min_sigma_m);
+    const double variance = o.correlation_factor * sigma * sigma;
+
+    // Observability on the scaled matrix (rotation × the object's radius: both in metres).
+    Vector6d scale;
+    scale << 1.0, 1.0, 1.0, radius_m_, radius_m_, radius_m_;
+    const Matrix6d H_scaled =
+        scale.cwiseInverse().asDiagonal() * H * scale.cwiseInverse().asDiagonal();
+    const Eigen::SelfAdjointEigenSolver<Matrix6d> eig(H_scaled);
+    Matrix6d cov_scaled = Matrix6d::Zero();
+    Matrix6d observed_projector = Matrix6d::Zero();
+    out.observed_dofs = 0;
+    for (int k = 0; k < 6; ++k) {
+      const Vector6d v = eig.eigenvectors().col(k);
+      const double lambda = eig.eigenvalues()(k);
+      const double var = lambda > 0.0 ? variance / lambda : std::numeric_limits<double>::infinity();
+      // Both tests: the information per point rules out the noise of the normals (on a plane,
+      // each normal's error of a few degrees gives every point a little in-plane "information");
+      // the std rules out too few points.
+      const double per_point = lambda / static_cast<double>(matched);
+      if (per_point >= o.min_information_fraction &&
+          var <= o.max_observed_std_m * o.max_observed_std_m) {
+        cov_scaled += var * v * v.transpose();
+        observed_projector += v * v.transpose();
+        ++out.observed_dofs;
+      } else {
+        cov_scaled += o.unobserved_std_m * o.unobserved_std_m * v * v.transpose();
+        const bool turn = v.tail<3>().norm() > v.head<3>().norm();
+        out.unobserved += (out.unobserved.empty() ? "" : "; ") +
+                          (turn ? Direction("rotation about", v.tail<3>())
+                                : Direction("translation along", v.head<3>()));
+      }
+    }
+    if (out.observed_dofs < o.min_observed_dofs) {
+      return done(WristGeometryStatus::kUnobservable,
+                  "the object's shape fixes " + std::to_string(out.observed_dofs) +
+                      " of 6 directions (needs " + std::to_string(o.min_observed_dofs) + ")");
+    }
+    // ξ' = A ξ with ξ = [δt; δθ] the PoseError convention (rotation about Cw's origin): a turn
+    // δθ about the origin moves the centroid by δθ × (c - t), so δu = δt + δθ × (c - t).
+    Matrix6d A = Matrix6d::Identity();
+    A.topRightCorner<3, 3>() = -Skew(c_Cw - X_icp.translation());
+    const Matrix6d A_inv = [&] {
+      Matrix6d m = Matrix6d::Identity();
+      m.topRightCorner<3, 3>() = Skew(c_Cw - X_icp.translation());
+      return m;
+    }();
+    const Matrix6d cov_centred =
+        scale.cwiseInverse().asDiagonal() * cov_scaled * scale.cwiseInverse().asDiagonal();
+    out.covariance = A_inv * cov_centred * A_inv.transpose();
+    out.covariance = 0.5 * (out.covariance + out.covariance.transpose());
+
+    // Keep the guess along the unobserved directions: only the observed part of the correction.
+    const Vector6d correction = geometry::PoseError(X_icp, X_CwCwB_guess);
+    const Vector6d kept = A_inv * (scale.cwiseInverse().asDiagonal() *
+                                   (observed_projector * (scale.asDiagonal() * (A * correction))));
+    out.X_CwCwB = Pose(geometry::ExpSO3(kept.tail<3>()) * X_CwCwB_guess.rotation(),
+                       X_CwCwB_guess.translation() + kept.head<3>());
+    std::snprintf(text, sizeof(text), "fitness %.2f, RMS %.1f mm, %d of 6 directions observed",
+                  out.fitness, 1e3 * out.rmse_m, out.observed_dofs);
+    return done(WristGeometryStatus::kOk, text);
+  } catch (const std::exception& e) {
+    return done(WristGeometryStatus::kInvalidInput, std::string("Open3D: ") + e.what());
+  }
+}
+
+Pose WristDeltaFromBottleneck(const Pose& X_RE, const Pose& X_ECw, const Pose& X_RBt) {
+  return (X_RE * X_ECw).inverse() * X_RBt * X_ECw;
+}
+
+}  // namespace odil::perception
