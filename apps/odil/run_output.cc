@@ -31,17 +31,19 @@ json StagesToJson(const servo::ServoRunResult& run) {
 void WriteStepLog(const std::filesystem::path& path, const servo::ServoRunResult& run) {
   std::ofstream out(path);
   out << "t_s,stage,error_translation,error_rotation_rad,wrist_matches,wrist_inliers,"
-         "speed_m_s,angular_rad_s,compute_ms,global_ms,wrist_ms,event\n";
+         "speed_m_s,angular_rad_s,compute_ms,global_ms,wrist_ms,geometry_dofs,geometry_fitness,"
+         "event\n";
   for (const servo::StepRecord& s : run.steps) {
     std::string event = s.event;
     for (char& c : event) {
       if (c == '"') c = '\'';
     }
     char line[512];
-    std::snprintf(line, sizeof(line), "%.3f,%s,%.6g,%.6g,%d,%d,%.6g,%.6g,%.3f,%.3f,%.3f,", s.t_s,
-                  servo::ToString(s.stage), s.error_translation_m, s.error_rotation_rad,
+    std::snprintf(line, sizeof(line), "%.3f,%s,%.6g,%.6g,%d,%d,%.6g,%.6g,%.3f,%.3f,%.3f,%d,%.3f,",
+                  s.t_s, servo::ToString(s.stage), s.error_translation_m, s.error_rotation_rad,
                   s.wrist_matches, s.wrist_inliers, s.V_RE.head<3>().norm(),
-                  s.V_RE.tail<3>().norm(), s.compute_ms, s.global_ms, s.wrist_ms);
+                  s.V_RE.tail<3>().norm(), s.compute_ms, s.global_ms, s.wrist_ms, s.geometry_dofs,
+                  s.geometry_fitness);
     out << line << '"' << event << "\"\n";
   }
   if (!out) throw std::runtime_error(path.string() + ": cannot write");

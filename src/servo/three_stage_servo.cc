@@ -93,6 +93,12 @@ void ThreeStageServoOptions::Validate() const {
   Require(object_moved_m > 0.0 && object_moved_rad > 0.0,
           "object_moved_m / object_moved_rad must be > 0");
   Require(timeout_s > 0.0, "timeout_s must be > 0");
+  Require(geometry_below_inliers >= 0, "geometry_below_inliers must be >= 0");
+  Require(geometry_min_observed_dofs >= 1 && geometry_min_observed_dofs <= 6,
+          "geometry_min_observed_dofs must be in [1, 6]");
+  Require(geometry_covariance_scale > 0.0 && std::isfinite(geometry_covariance_scale),
+          "geometry_covariance_scale must be > 0");
+  geometry.Validate();
   stage3_entry.Validate();
   ukf.Validate();
   ik.Validate();
@@ -127,9 +133,14 @@ ThreeStageServo::ThreeStageServo(BottleneckViews views, const kinematics::ArmMod
                                                             views_.wrist_mask, options_.wrist);
   homography_ = std::make_unique<perception::HomographyEstimator>(
       views_.wrist_frame, views_.wrist_mask, options_.homography);
+  if (options_.use_geometry && options_.geometry_below_inliers > 0) {
+    geometry_ = std::make_unique<perception::WristGeometryEstimator>(
+        views_.wrist_frame, views_.wrist_mask, options_.geometry);
+  }
   // The worker uses only the segmenter and the registration, which nothing else calls once
-  // the servo runs, and is the only caller of Open3D meanwhile (its process-wide random
-  // engine is seeded per call, random_seed.h).
+  // the servo runs. The loop's geometric measurement calls Open3D meanwhile, on data of its
+  // own and without drawing from Open3D's process-wide random engine (which the worker's calls
+  // seed, random_seed.h), so the two do not interfere.
   global_worker_ = std::make_unique<GlobalWorker>(
       [segmenter = segmenter_.get(),
        registration = registration_.get()](const camera::RgbdFrame& frame) {
@@ -173,7 +184,7 @@ StepRecord ThreeStageServo::Step(const StepInputs& in) {
   if (!done() && in.t_s - t_start_s_ > options_.timeout_s) {
     Fail(Format("timeout: not converged after %.1f s (limit %.1f s)", in.t_s - t_start_s_,
                 options_.timeout_s) +
-             " in " + ToString(stage_),
+             " in " + ToString(stage_) + " (" + WristSummary() + ")",
          &record);
   }
   const Pose X_RE = model_.TcpPose(q);
@@ -242,8 +253,14 @@ void ThreeStageServo::Stage1(const StepInputs& in, std::optional<GlobalObservati
     X_RBt_prior_ = GlobalPrior(observation, record, allow_tentative);
     if (!X_RBt_prior_) {
       if (++global_failures_ >= options_.max_global_failures) {
-        Fail("global camera: the task object was not found in " +
-                 std::to_string(global_failures_) + " frames in a row (" + record->event + ")",
+        // Where the wrist camera turned priors down, its reason is the real one (a plain
+        // object: no features to confirm a right prior with, issue 21).
+        Fail("global camera: the task object was not found in " + std::to_string(global_failures_) +
+                 " frames in a row (" + record->event + ")" +
+                 (rejected_priors_.empty()
+                      ? std::string()
+                      : "; the wrist camera rejected " + std::to_string(rejected_priors_.size()) +
+                            " prior(s): " + WristSummary()),
              record);
       }
       return;
@@ -260,11 +277,21 @@ void ThreeStageServo::Stage1(const StepInputs& in, std::optional<GlobalObservati
   // The wrist camera is tried on every step; stage 2 starts once it is stable (Section III-C).
   if (in.wrist != nullptr) {
     const auto estimate = WristEstimate(in, record);
+    const Pose X_RE_frame = model_.TcpPose(in.wrist_joint_state.q(views_.servo_arm));
+    std::optional<Pose> sample;
     if (estimate && estimate->num_inliers >= options_.stage2_min_inliers) {
-      wrist_window_.push_back({ConstrainToFourDof(perception::BottleneckFromWristEstimate(
-                                   model_.TcpPose(in.wrist_joint_state.q(views_.servo_arm)),
-                                   in.X_ECw, estimate->X_CwCwB)),
-                               estimate->num_inliers});
+      sample = perception::BottleneckFromWristEstimate(X_RE_frame, in.X_ECw, estimate->X_CwCwB);
+    } else if (WantsGeometry(estimate)) {
+      // Too few features to verify the prior (a plain object): does the object's shape agree
+      // with it? The registration starts from the prior, so a right prior is confirmed and
+      // refined, a wrong one finds no surface to fit (issue 21).
+      const auto geometric = GeometryEstimate(in, *X_RBt_prior_, record);
+      if (geometric && geometric->observed_dofs >= options_.geometry_min_observed_dofs) {
+        sample = perception::BottleneckFromWristEstimate(X_RE_frame, in.X_ECw, geometric->X_CwCwB);
+      }
+    }
+    if (sample) {
+      wrist_window_.push_back({ConstrainToFourDof(*sample), estimate ? estimate->num_inliers : 0});
       while (static_cast<int>(wrist_window_.size()) > options_.stability_window) {
         wrist_window_.pop_front();
       }
@@ -320,7 +347,8 @@ void ThreeStageServo::Stage1(const StepInputs& in, std::optional<GlobalObservati
     if (stage1_reruns_ >= options_.max_stage1_reruns) {
       Fail("wrist camera: the task object was not found from the global prior after " +
                std::to_string(stage1_reruns_ + 1) + " runs of stage 1 (the last prior " +
-               (prior_tentative_ ? "tentative" : "accepted by the gates") + ": " + what + ")",
+               (prior_tentative_ ? "tentative" : "accepted by the gates") + ": " + what + "; " +
+               WristSummary() + ")",
            record);
       return;
     }
@@ -450,12 +478,44 @@ std::optional<perception::WristEstimate> ThreeStageServo::WristEstimate(const St
   record->wrist_inliers = estimate.num_inliers;
   record->wrist_pairs =
       SubsamplePairs(estimate.inlier_pixels_bottleneck, estimate.inlier_pixels_live);
+  last_features_ = "the wrist camera found " + std::to_string(estimate.num_unidirectional) +
+                   " feature matches on the task object, " + std::to_string(estimate.num_inliers) +
+                   " of them inliers (stage 2 needs " +
+                   std::to_string(options_.stage2_min_inliers) + ")";
   if (!estimate.ok()) {
     wrist_roi_ = cv::Rect();
     return std::nullopt;
   }
   wrist_roi_ = estimate.live_object_roi;
   return estimate;
+}
+
+bool ThreeStageServo::WantsGeometry(
+    const std::optional<perception::WristEstimate>& features) const {
+  return geometry_ != nullptr &&
+         (!features || features->num_inliers < options_.geometry_below_inliers);
+}
+
+std::optional<perception::WristGeometryEstimate> ThreeStageServo::GeometryEstimate(
+    const StepInputs& in, const Pose& X_RBt_guess, StepRecord* record) {
+  const auto start = std::chrono::steady_clock::now();
+  const Pose X_RE_frame = model_.TcpPose(in.wrist_joint_state.q(views_.servo_arm));
+  perception::WristGeometryEstimate estimate = geometry_->Estimate(
+      *in.wrist, perception::WristDeltaFromBottleneck(X_RE_frame, in.X_ECw, X_RBt_guess));
+  record->wrist_ms += WallMs(start);
+  record->geometry_fitness = estimate.fitness;
+  record->geometry_dofs = estimate.ok() ? estimate.observed_dofs : -1;
+  last_geometry_ = "the geometric measurement: " + estimate.message;
+  if (estimate.ok() && !estimate.unobserved.empty()) {
+    last_geometry_ += " (unobserved, held at the estimate: " + estimate.unobserved + ")";
+  }
+  if (!estimate.ok()) return std::nullopt;
+  return estimate;
+}
+
+std::string ThreeStageServo::WristSummary() const {
+  if (last_features_.empty()) return "the wrist camera has not been read";
+  return last_features_ + (last_geometry_.empty() ? "" : "; " + last_geometry_);
 }
 
 // --- Stage 2 ---------------------------------------------------------------------------------
@@ -489,15 +549,14 @@ void ThreeStageServo::Stage2(const StepInputs& in, const Pose& X_RE, StepRecord*
   const double dt_s = last_step_t_s_ < 0.0 ? 0.0 : std::max(0.0, in.t_s - last_step_t_s_);
   (void)ukf_.Predict(dt_s);
   if (in.wrist != nullptr) {
-    const auto estimate = WristEstimate(in, record);
-    if (estimate) {
-      // Lifted from where the camera was when the frame was taken (StepInputs).
-      const Pose X_RE_frame = model_.TcpPose(in.wrist_joint_state.q(views_.servo_arm));
+    // Lifted from where the camera was when the frame was taken (StepInputs).
+    const Pose X_RE_frame = model_.TcpPose(in.wrist_joint_state.q(views_.servo_arm));
+    // One measurement update: δ and its covariance (in Cw) → Eq. 3's X_RBt and R.
+    auto fuse = [&](const Pose& X_CwCwB, const geometry::Matrix6d& cov_CwCwB, double scale) {
       const Pose z = ConstrainToFourDof(
-          perception::BottleneckFromWristEstimate(X_RE_frame, in.X_ECw, estimate->X_CwCwB));
-      geometry::Matrix6d R = options_.wrist_covariance_scale *
-                             perception::BottleneckCovarianceFromWristEstimate(
-                                 X_RE_frame, in.X_ECw, estimate->X_CwCwB, estimate->covariance);
+          perception::BottleneckFromWristEstimate(X_RE_frame, in.X_ECw, X_CwCwB));
+      geometry::Matrix6d R = scale * perception::BottleneckCovarianceFromWristEstimate(
+                                         X_RE_frame, in.X_ECw, X_CwCwB, cov_CwCwB);
       for (int i = 0; i < 3; ++i) {
         R(i, i) = std::max(R(i, i), options_.wrist_min_std_m * options_.wrist_min_std_m);
         R(i + 3, i + 3) =
@@ -511,8 +570,21 @@ void ThreeStageServo::Stage2(const StepInputs& in, const Pose& X_RE, StepRecord*
         (void)restart;
         record->event = "stage 2: wrist estimates keep contradicting the filter; restarted on them";
       }
-    } else if (++wrist_failures_ >= options_.max_wrist_failures) {
-      EnterStage1("wrist camera lost the task object in stage 2", record);
+    };
+    const auto estimate = WristEstimate(in, record);
+    if (estimate) fuse(estimate->X_CwCwB, estimate->covariance, options_.wrist_covariance_scale);
+    // The second measurement model (issue 21): the object's shape, where its print gives too
+    // few features. It starts from the posterior that the features (if any) just updated, and
+    // its covariance holds what the shape does not fix at the filter's value.
+    std::optional<perception::WristGeometryEstimate> geometric;
+    if (WantsGeometry(estimate)) {
+      geometric = GeometryEstimate(in, ukf_.robot_from_test_bottleneck(), record);
+      if (geometric) {
+        fuse(geometric->X_CwCwB, geometric->covariance, options_.geometry_covariance_scale);
+      }
+    }
+    if (!estimate && !geometric && ++wrist_failures_ >= options_.max_wrist_failures) {
+      EnterStage1("wrist camera lost the task object in stage 2 (" + WristSummary() + ")", record);
       return;
     }
   }
@@ -538,6 +610,8 @@ void ThreeStageServo::EnterStage3(StepRecord* record) {
   stage3_errors_.clear();
   last_raw_theta_u_.reset();
   bidirectional_ = false;
+  stage3_geometry_ = false;
+  stage3_X_RBt_.reset();
   homography_->Reset();
   record->event = "stage 3: posterior relative pose small";
 }
@@ -549,9 +623,25 @@ void ThreeStageServo::Stage3(const StepInputs& in, const Pose& X_RE, StepRecord*
   record->used_wrist = true;
   // Bi-directional filtering uses the bottleneck mask on the live image (the estimator dilates
   // it), as the paper assumes once e is small.
+  if (stage3_geometry_) {
+    Stage3Geometry(in, X_RE, record);
+    return;
+  }
   const perception::HomographyEstimate h =
       homography_->Estimate(*in.wrist, cv::Mat(), bidirectional_);
   record->wrist_ms += WallMs(start);
+  if (geometry_ != nullptr && h.num_unidirectional < options_.geometry_below_inliers) {
+    // Too few features on the object for a homography (a plain object): finish on its shape.
+    stage3_geometry_ = true;
+    stage3_errors_.clear();
+    last_features_ = "the wrist camera found " + std::to_string(h.num_unidirectional) +
+                     " feature matches on the task object in stage 3 (the homography uses " +
+                     std::to_string(options_.geometry_below_inliers) + ")";
+    record->event = "stage 3: " + std::to_string(h.num_unidirectional) +
+                    " feature matches, too few for the homography; on the wrist depth";
+    Stage3Geometry(in, X_RE, record);
+    return;
+  }
   record->wrist_matches = h.num_unidirectional;
   record->wrist_inliers = h.num_inliers;
   record->wrist_pairs = SubsamplePairs(h.inlier_pixels_bottleneck, h.inlier_pixels_live);
@@ -654,6 +744,60 @@ void ThreeStageServo::Stage3(const StepInputs& in, const Pose& X_RE, StepRecord*
     V_RE(4) = V_tilt(4);
   }
   Command(in.joint_state.q(views_.servo_arm), V_RE, record);
+}
+
+void ThreeStageServo::Stage3Geometry(const StepInputs& in, const Pose& X_RE, StepRecord* record) {
+  record->X_RBt_estimate = X_RE;
+  // The registration starts from the filter's posterior (stage 2's; stage 3 does not update it)
+  // or from the last registration's bottleneck, which is nearer.
+  const Pose X_RBt_guess = stage3_X_RBt_ ? *stage3_X_RBt_ : ukf_.robot_from_test_bottleneck();
+  const auto geometric = GeometryEstimate(in, X_RBt_guess, record);
+  if (!geometric) {
+    if (++stage3_failures_ >= options_.stage3_max_failures) {
+      stage_ = Stage::kStage2;
+      stage3_small_steps_ = 0;
+      wrist_failures_ = 0;
+      stage3_X_RBt_.reset();
+      record->event = "stage 3: no usable registration for " + std::to_string(stage3_failures_) +
+                      " frames (" + last_geometry_ + "); back to stage 2";
+    }
+    return;
+  }
+  stage3_failures_ = 0;
+  const Pose X_RE_frame = model_.TcpPose(in.wrist_joint_state.q(views_.servo_arm));
+  const Pose& delta = geometric->X_CwCwB;
+  const Pose X_RBt =
+      ConstrainToFourDof(perception::BottleneckFromWristEstimate(X_RE_frame, in.X_ECw, delta));
+  stage3_X_RBt_ = X_RBt;
+  // The error in the homography's units, so that the same thresholds apply: the TCP's way to
+  // the registration's bottleneck (in the TCP frame, over the object's depth at the bottleneck,
+  // as e_ν's ρm - m* is a displacement over Z*) and its turn. Taken from the 4-DoF-constrained
+  // bottleneck, it holds only what the law controls: a tilt error of the registration (held,
+  // not servoed, in 4-DoF) would otherwise stay in e for ever.
+  const double Z_star_m = geometry_->centroid_in_bottleneck_camera().z();
+  const Pose X_EBt = X_RE_frame.inverse() * X_RBt;
+  Vector6d e;
+  e.head<3>() = X_EBt.translation() / Z_star_m;
+  e.tail<3>() = geometry::LogSO3(X_EBt.rotation());
+  stage3_errors_.push_back(e);
+  while (static_cast<int>(stage3_errors_.size()) > options_.converge_window) {
+    stage3_errors_.pop_front();
+  }
+  record->error_translation_m = e.head<3>().norm();
+  record->error_rotation_rad = e.tail<3>().norm();
+  if (static_cast<int>(stage3_errors_.size()) == options_.converge_window) {
+    Vector6d mean = Vector6d::Zero();
+    for (const Vector6d& past : stage3_errors_) mean += past;
+    mean /= static_cast<double>(stage3_errors_.size());
+    if (mean.head<3>().norm() < options_.law.converged_translation &&
+        mean.tail<3>().norm() < options_.law.converged_rotation_rad) {
+      stage_ = Stage::kConverged;
+      X_RBt_final_ = X_RE;
+      record->event = "converged (on the wrist depth)";
+      return;
+    }
+  }
+  Command(in.joint_state.q(views_.servo_arm), PoseLaw(X_RE, X_RBt), record);
 }
 
 // --- Shared pieces ---------------------------------------------------------------------------

@@ -671,6 +671,29 @@ void VisitFeaturesAndMatcher(Fields& f, perception::FeatureOptions& features,
       });
 }
 
+void Visit(Fields& f, perception::WristGeometryOptions& o) {
+  f.Number("coarse_voxel_m", o.coarse_voxel_m, OpenClosed(0.0, 0.05), "m");
+  f.Number("fine_voxel_m", o.fine_voxel_m, OpenClosed(0.0, 0.05), "m");
+  f.Number("normal_radius_m", o.normal_radius_m, Gt(0.0), "m");
+  f.Number("coarse_correspondence_m", o.coarse_correspondence_m, Gt(0.0), "m");
+  f.Number("fine_correspondence_m", o.fine_correspondence_m, Gt(0.0), "m");
+  f.Integer("coarse_max_iterations", o.coarse_max_iterations, Ge(1));
+  f.Integer("fine_max_iterations", o.fine_max_iterations, Ge(1));
+  f.Number("crop_margin_m", o.crop_margin_m, Ge(0.0), "m");
+  f.Integer("live_stride", o.live_stride, Closed(1.0, 16.0), "px");
+  f.Number("min_depth_m", o.min_depth_m, Ge(0.0), "m");
+  f.Number("max_depth_m", o.max_depth_m, Gt(0.0), "m");
+  f.Integer("min_points", o.min_points, Ge(6), "points");
+  f.Number("min_fitness", o.min_fitness, OpenClosed(0.0, 1.0));
+  f.Number("max_rmse_m", o.max_rmse_m, Gt(0.0), "m");
+  f.Number("min_sigma_m", o.min_sigma_m, Gt(0.0), "m");
+  f.Number("correlation_factor", o.correlation_factor, Ge(1.0));
+  f.Number("max_observed_std_m", o.max_observed_std_m, Gt(0.0), "m");
+  f.Number("min_information_fraction", o.min_information_fraction, ClosedOpen(0.0, 1.0));
+  f.Number("unobserved_std_m", o.unobserved_std_m, Gt(0.0), "m");
+  f.Integer("min_observed_dofs", o.min_observed_dofs, Closed(1.0, 6.0), "directions");
+}
+
 void Visit(Fields& f, perception::WristPoseEstimatorOptions& o) {
   VisitFeaturesAndMatcher(f, o.features, o.matcher);
   f.Flag("use_ransac", o.use_ransac);
@@ -755,6 +778,13 @@ void Visit(Fields& f, servo::ThreeStageServoOptions& o) {
   f.Number("stage3_max_rotation_jump_rad", o.stage3_max_rotation_jump_rad, Gt(0.0), "rad");
   f.Flag("stage3_tilt_from_depth", o.stage3_tilt_from_depth);
   f.Integer("stage3_max_failures", o.stage3_max_failures, Ge(1), "steps");
+  f.Flag("use_geometry", o.use_geometry);
+  f.Integer("geometry_below_inliers", o.geometry_below_inliers, Ge(0), "inliers, 0 = never");
+  f.Integer("geometry_min_observed_dofs", o.geometry_min_observed_dofs, Closed(1.0, 6.0),
+            "directions");
+  f.Number("geometry_covariance_scale", o.geometry_covariance_scale, Gt(0.0));
+  f.Section(
+      "geometry", [&] { Visit(f, o.geometry); }, [&] { o.geometry.Validate(); });
   f.Integer("max_wrist_failures", o.max_wrist_failures, Ge(1), "steps");
   f.Number("global_recheck_period_s", o.global_recheck_period_s, Ge(0.0), "s, 0 = never");
   f.Number("global_latency_s", o.global_latency_s, Closed(0.0, 10.0),

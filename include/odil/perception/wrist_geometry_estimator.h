@@ -135,6 +135,8 @@ class WristGeometryEstimator {
   /// RMS distance of the bottleneck points from their centroid (m): the length that makes a
   /// rotation comparable with a translation in the observability test.
   double object_radius_m() const { return radius_m_; }
+  /// The bottleneck object points' centroid in the bottleneck camera frame CwB (m).
+  const Eigen::Vector3d& centroid_in_bottleneck_camera() const { return centroid_CwB_; }
 
  private:
   WristGeometryOptions options_;

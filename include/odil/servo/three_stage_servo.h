@@ -35,6 +35,7 @@
 #include "odil/perception/global_registration.h"
 #include "odil/perception/homography_estimator.h"
 #include "odil/perception/segmenter.h"
+#include "odil/perception/wrist_geometry_estimator.h"
 #include "odil/perception/wrist_pose_estimator.h"
 #include "odil/robot/types.h"
 #include "odil/servo/global_worker.h"
@@ -166,6 +167,21 @@ struct ThreeStageServoOptions {
   /// the arm holds still meanwhile).
   int stage3_max_failures = 15;
 
+  // --- The wrist camera's geometric measurement (issue 21, docs/servo.md "Plain objects") ---
+  /// Register the bottleneck wrist cloud to the live one (perception::WristGeometryEstimator)
+  /// where the features are too few: stage 1's verification of the prior, stage 2's
+  /// measurement (a second model for the UKF), stage 3 on geometry.
+  bool use_geometry = true;
+  /// Features where the object has print, shape where it has not: the geometric measurement is
+  /// made in a step whose feature measurement has fewer inliers than this (stage 2's 15 by
+  /// default); in stage 3, when the homography has fewer matches than this. 0: never.
+  int geometry_below_inliers = 15;
+  /// Stage 1 -> 2 on geometry needs at least this many observed directions (4-DoF: 4).
+  int geometry_min_observed_dofs = 4;
+  /// Factor on the geometric covariance for the UKF (as wrist_covariance_scale for features).
+  double geometry_covariance_scale = 1.0;
+  perception::WristGeometryOptions geometry;
+
   // --- Robustness ---
   /// Stage 2/3: steps without a usable wrist estimate before falling back to stage 1.
   int max_wrist_failures = 30;
@@ -245,6 +261,18 @@ class ThreeStageServo final : public VisualServo {
   bool NearRejectedPrior(const geometry::Pose& X_RBt) const;
   /// One wrist estimate → Eq. 3 sample; nullopt on failure.
   std::optional<perception::WristEstimate> WristEstimate(const StepInputs& in, StepRecord* record);
+  /// Whether a feature estimate is too weak, so that the geometric measurement is made.
+  bool WantsGeometry(const std::optional<perception::WristEstimate>& features) const;
+  /// The geometric measurement from the guess X_RBt_guess (the prior or the UKF's mean) → δ;
+  /// nullopt on failure (last_geometry_ says why).
+  std::optional<perception::WristGeometryEstimate> GeometryEstimate(
+      const StepInputs& in, const geometry::Pose& X_RBt_guess, StepRecord* record);
+  /// What the wrist camera's last measurements said, for failure messages ("the wrist camera
+  /// found 3 features on the task object (needs 15) and the geometric measurement ...").
+  std::string WristSummary() const;
+  /// Stage 3 on the wrist depth: the pose law on the registration's bottleneck, converged on
+  /// its error at the object, under the homography's thresholds.
+  void Stage3Geometry(const StepInputs& in, const geometry::Pose& X_RE, StepRecord* record);
   /// The decoupled law towards X_RB_target (4-DoF: target tilt from the demo bottleneck).
   geometry::Vector6d PoseLaw(const geometry::Pose& X_RE, const geometry::Pose& X_RB_target) const;
   /// Applies the speed limits, then differential IK for one period.
@@ -265,6 +293,7 @@ class ThreeStageServo final : public VisualServo {
   std::unique_ptr<perception::GlobalRegistration> registration_;
   std::unique_ptr<perception::WristPoseEstimator> wrist_;
   std::unique_ptr<perception::HomographyEstimator> homography_;
+  std::unique_ptr<perception::WristGeometryEstimator> geometry_;  ///< Null unless use_geometry.
   estimation::BottleneckUkf ukf_;
 
   Stage stage_ = Stage::kStage1;
@@ -288,6 +317,10 @@ class ThreeStageServo final : public VisualServo {
   std::deque<geometry::Vector6d> stage3_errors_;  ///< e of the last used frames.
   std::optional<Eigen::Vector3d> last_raw_theta_u_;  ///< θu of the last homography, used or not.
   bool bidirectional_ = false;
+  bool stage3_geometry_ = false;  ///< Stage 3 runs on the wrist depth (too few matches).
+  std::optional<geometry::Pose> stage3_X_RBt_;  ///< Its last registration's bottleneck.
+  std::string last_features_;  ///< The last feature measurement's outcome, for messages.
+  std::string last_geometry_;  ///< The last geometric measurement's, "" if none was made.
   double last_step_t_s_ = -1.0;
   double last_global_check_t_s_ = -1e9;
   int moved_votes_ = 0;

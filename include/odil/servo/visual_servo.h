@@ -50,6 +50,10 @@ struct StepRecord {
   double error_rotation_rad = 0.0;
   int wrist_matches = 0;
   int wrist_inliers = 0;
+  /// The wrist camera's geometric measurement (ODIL, issue 21): the directions it observed
+  /// (0-6), -1 when it was not tried or refused, and its fitness (0 when not tried).
+  int geometry_dofs = -1;
+  double geometry_fitness = 0.0;
   /// What this step matched, for reports (a few dozen pairs, SubsamplePairs): the wrist
   /// camera's inliers against the bottleneck image, and the global camera's registration as
   /// correspondences (RegistrationPixelPairs). Empty when that camera's frame was not matched or

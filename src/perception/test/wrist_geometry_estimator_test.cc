@@ -141,3 +141,30 @@ TEST(WristGeometryEstimator, DeltaFromBottleneckInvertsEquation3) {
 
 }  // namespace
 }  // namespace odil::perception
+namespace odil::perception {
+TEST(WristGeometryExperiment, DISABLED_TopDownRepeatability) {
+  test::SynthBox b;
+  b.half = Eigen::Vector3d(0.013, 0.055, 0.015);
+  b.X_WB = geometry::Pose(geometry::RotZ(0.3), Eigen::Vector3d(0.0, 0.0, 0.015));
+  b.faces.fill(cv::Vec3b(60, 90, 200));
+  b.texture = 0;
+  const geometry::Pose X_WC =
+      test::LookAt(Eigen::Vector3d(0.03, 0.0, 0.2), Eigen::Vector3d(0.0, 0.0, 0.0));
+  test::View bn = test::RenderView({b}, 0, 1, X_WC);
+  bn.frame.depth_m.setTo(0.0f);  // placeholder
+  bn = test::RenderView({b}, 0, 1, X_WC);
+  const WristGeometryEstimator est(bn.frame, bn.mask);
+  const Eigen::Vector3d c = bn.X_CO.translation();
+  for (int seed = 2; seed < 12; ++seed) {
+    const test::View live = test::RenderView({b}, 0, seed, X_WC);
+    const geometry::Pose guess(
+        Eigen::Quaterniond::Identity(),
+        Eigen::Vector3d(0.004 * std::sin(seed), 0.004 * std::cos(seed), 0.002));
+    const WristGeometryEstimate e = est.Estimate(live.frame, guess);
+    const Eigen::Vector3d d = e.X_CwCwB * c - c;
+    std::printf("seed %d: %s  err at object (%.2f %.2f %.2f) mm  cov std x %.2f mm\n", seed,
+                e.message.c_str(), 1e3 * d.x(), 1e3 * d.y(), 1e3 * d.z(),
+                1e3 * std::sqrt(e.covariance(0, 0)));
+  }
+}
+}  // namespace odil::perception

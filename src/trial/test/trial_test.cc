@@ -50,6 +50,58 @@ void Print(const TrialResult& r) {
 // sharpener while the right arm waits at the bottleneck, then the right arm inserts the pencil.
 // `odil run` succeeded on seeds 1-6 when measured (servo 0.47-0.89 mm, docs/tasks.md); seed 3 is
 // the test's default because its placement turns the sharpener the most of them (-46°).
+// Plain objects (issue 21): a sharpener of one colour gives the wrist camera a handful of
+// features (2-4 per frame, measured), too few for stage 2 (15 inliers) or a homography; the
+// servo verifies the prior, fuses and finishes on the object's shape instead.
+TEST(Trial, PlainSharpenerServoesOnItsShape) {
+  const tasks::TaskSpec task = tasks::LoadTask("insert_pencil");
+  sim::WorldOptions demo_world;
+  demo_world.seed = 100;
+  demo_world.plain_task_objects = true;
+  auto world = tasks::MakeWorld(task, demo_world);
+  const tasks::DemonstratorResult recorded = tasks::RecordDemonstration(*world, task);
+  ASSERT_TRUE(recorded.ok()) << recorded.message;
+  const demo::Demonstration& demo = recorded.demonstration;
+  TrialOptions options;
+  options.seed = 1;
+  options.world.plain_task_objects = true;
+  const TrialResult r = RunTrial(demo, task, options);
+  Print(r);
+  EXPECT_TRUE(r.success) << r.failure_stage << ": " << r.failure_reason;
+  EXPECT_LT(r.servo_error_m, 0.002);
+  int geometric_steps = 0, max_matches = 0;
+  bool stage3_on_depth = false;
+  for (const servo::StepRecord& s : r.servo.steps) {
+    geometric_steps += s.geometry_dofs >= 4;
+    max_matches = std::max(max_matches, s.wrist_matches);
+    stage3_on_depth |= s.event.find("on the wrist depth") != std::string::npos;
+  }
+  std::printf("  %d steps with a geometric measurement; at most %d feature matches\n",
+              geometric_steps, max_matches);
+  EXPECT_GT(geometric_steps, 10);
+  EXPECT_LT(max_matches, 15) << "the object is not plain";
+  EXPECT_TRUE(stage3_on_depth);
+
+  // Without the geometric measurement the same trial fails, and says why in the wrist camera's
+  // own terms.
+  TrialOptions features_only = options;
+  features_only.servo.use_geometry = false;
+  const TrialResult blind = RunTrial(demo, task, features_only);
+  EXPECT_FALSE(blind.success);
+  EXPECT_NE(blind.failure_reason.find("feature matches on the task object"), std::string::npos)
+      << blind.failure_reason;
+
+  // A plain demo is not replayed in a printed world (the lab differs).
+  TrialOptions printed = options;
+  printed.world.plain_task_objects = false;
+  try {
+    (void)RunTrial(demo, task, printed);
+    ADD_FAILURE() << "a plain demo ran in a printed world";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("plain task objects"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Trial, InsertPencilEndToEnd) {
   const tasks::TaskSpec task = tasks::LoadTask("insert_pencil");
   const demo::Demonstration demo = RecordDemo(task);
