@@ -99,6 +99,33 @@ TEST(WristGeometryEstimator, FlatPatchObservesThreeDirectionsAndKeepsTheGuessInP
   EXPECT_GT(std::sqrt(e.covariance(0, 0)), 0.05);  // unobserved_std_m
 }
 
+TEST(WristGeometryEstimator, ABarSeenFromAboveLeavesItsLengthUnobserved) {
+  // A 2.6 x 11 x 3 cm bar (the sharpener's size) from 20 cm straight above: its side faces are
+  // hidden, and the ends' depth edges give nearest-neighbour ICP no pull along the bar. That
+  // direction is reported, and held at the guess; the others are measured.
+  SynthBox bar = PlainBox();
+  bar.half = Eigen::Vector3d(0.013, 0.055, 0.015);
+  const Pose X_WC = LookAt(Eigen::Vector3d(0.03, 0.0, 0.2), Eigen::Vector3d::Zero());
+  const test::View bottleneck = test::RenderView({bar}, 0, 1, X_WC);
+  const WristGeometryEstimator estimator(bottleneck.frame, bottleneck.mask);
+  const Eigen::Vector3d c = bottleneck.X_CO.translation();
+  const Eigen::Vector3d along_C =
+      (X_WC.rotation().inverse() * (bar.X_WB.rotation() * Eigen::Vector3d::UnitY())).normalized();
+  for (std::uint64_t seed = 2; seed < 6; ++seed) {
+    SCOPED_TRACE(seed);
+    const test::View live = test::RenderView({bar}, 0, seed, X_WC);  // Same pose, new noise.
+    const Eigen::Vector3d offset_C(0.004 * std::sin(seed), 0.004 * std::cos(seed), 0.002);
+    const Pose guess(Eigen::Quaterniond::Identity(), offset_C);
+    const WristGeometryEstimate e = estimator.Estimate(live.frame, guess);
+    ASSERT_TRUE(e.ok()) << e.message;
+    EXPECT_EQ(e.observed_dofs, 5) << e.unobserved;
+    EXPECT_EQ(e.unobserved.rfind("translation along", 0), 0u) << e.unobserved;
+    const Eigen::Vector3d error = e.X_CwCwB * c - c;  // The truth is the identity.
+    EXPECT_NEAR(error.dot(along_C), offset_C.dot(along_C), 0.0005) << "held at the guess";
+    EXPECT_LT((error - error.dot(along_C) * along_C).norm(), 0.001) << "the rest is measured";
+  }
+}
+
 TEST(WristGeometryEstimator, BadInputGivesStatuses) {
   const SynthBox box = PlainBox();
   const test::View bottleneck = test::RenderView({box}, 0, 1, BottleneckCamera());
@@ -140,31 +167,4 @@ TEST(WristGeometryEstimator, DeltaFromBottleneckInvertsEquation3) {
 }
 
 }  // namespace
-}  // namespace odil::perception
-namespace odil::perception {
-TEST(WristGeometryExperiment, DISABLED_TopDownRepeatability) {
-  test::SynthBox b;
-  b.half = Eigen::Vector3d(0.013, 0.055, 0.015);
-  b.X_WB = geometry::Pose(geometry::RotZ(0.3), Eigen::Vector3d(0.0, 0.0, 0.015));
-  b.faces.fill(cv::Vec3b(60, 90, 200));
-  b.texture = 0;
-  const geometry::Pose X_WC =
-      test::LookAt(Eigen::Vector3d(0.03, 0.0, 0.2), Eigen::Vector3d(0.0, 0.0, 0.0));
-  test::View bn = test::RenderView({b}, 0, 1, X_WC);
-  bn.frame.depth_m.setTo(0.0f);  // placeholder
-  bn = test::RenderView({b}, 0, 1, X_WC);
-  const WristGeometryEstimator est(bn.frame, bn.mask);
-  const Eigen::Vector3d c = bn.X_CO.translation();
-  for (int seed = 2; seed < 12; ++seed) {
-    const test::View live = test::RenderView({b}, 0, seed, X_WC);
-    const geometry::Pose guess(
-        Eigen::Quaterniond::Identity(),
-        Eigen::Vector3d(0.004 * std::sin(seed), 0.004 * std::cos(seed), 0.002));
-    const WristGeometryEstimate e = est.Estimate(live.frame, guess);
-    const Eigen::Vector3d d = e.X_CwCwB * c - c;
-    std::printf("seed %d: %s  err at object (%.2f %.2f %.2f) mm  cov std x %.2f mm\n", seed,
-                e.message.c_str(), 1e3 * d.x(), 1e3 * d.y(), 1e3 * d.z(),
-                1e3 * std::sqrt(e.covariance(0, 0)));
-  }
-}
 }  // namespace odil::perception
