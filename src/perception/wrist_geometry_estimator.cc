@@ -8,10 +8,12 @@
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
+#include <Eigen/SVD>
 #include <cmath>
 #include <cstdio>
 #include <stdexcept>
 
+#include "odil/camera/intrinsics.h"
 #include "odil/camera/point_cloud.h"
 #include "odil/geometry/so3.h"
 #include "odil/perception/random_seed.h"
@@ -59,6 +61,72 @@ std::string Direction(const char* what, const Eigen::Vector3d& axis) {
   const Eigen::Vector3d a = axis.normalized();
   std::snprintf(text, sizeof(text), "%s (%.2f, %.2f, %.2f)", what, a.x(), a.y(), a.z());
   return text;
+}
+
+/// The live points inside `box` (in the camera frame), lifted at every options.live_stride-th
+/// pixel of the box's image: only the pixels the box projects to are visited (the whole frame
+/// took 10 ms at 640x480, the box's image a fraction of that).
+O3dCloud LiftInBox(const camera::RgbdFrame& frame, const Eigen::AlignedBox3d& box,
+                   const WristGeometryOptions& o) {
+  O3dCloud cloud;
+  const camera::Intrinsics& K = frame.intrinsics;
+  // The box's image: its corners in front of the camera, or the whole frame if it reaches
+  // behind (z <= min depth): then nothing behind is lifted anyway.
+  double u_min = K.width, u_max = -1.0, v_min = K.height, v_max = -1.0;
+  bool whole = false;
+  for (int corner = 0; corner < 8; ++corner) {
+    const Eigen::Vector3d p = box.corner(static_cast<Eigen::AlignedBox3d::CornerType>(corner));
+    if (p.z() <= o.min_depth_m) {
+      whole = true;
+      break;
+    }
+    const Eigen::Vector2d px = camera::Project(K, p);
+    u_min = std::min(u_min, px.x());
+    u_max = std::max(u_max, px.x());
+    v_min = std::min(v_min, px.y());
+    v_max = std::max(v_max, px.y());
+  }
+  const int u0 = whole ? 0 : std::max(0, static_cast<int>(std::floor(u_min)));
+  const int u1 = whole ? K.width - 1 : std::min(K.width - 1, static_cast<int>(std::ceil(u_max)));
+  const int v0 = whole ? 0 : std::max(0, static_cast<int>(std::floor(v_min)));
+  const int v1 = whole ? K.height - 1 : std::min(K.height - 1, static_cast<int>(std::ceil(v_max)));
+  for (int v = v0; v <= v1; v += o.live_stride) {
+    const float* row = frame.depth_m.ptr<float>(v);
+    for (int u = u0; u <= u1; u += o.live_stride) {
+      const double z = row[u];
+      if (!(z >= o.min_depth_m && z <= o.max_depth_m)) continue;  // Also NaN and 0.
+      const Eigen::Vector3d p = camera::Lift(K, u, v, z);
+      if (box.contains(p)) cloud.points_.push_back(p);
+    }
+  }
+  return cloud;
+}
+
+/// The unobserved subspace (orthonormal columns, [δu; L δθ]) as the translations and rotations
+/// it contains. Its eigenvectors alone would not do: their eigenvalues are all ~0, so any
+/// rotation of them within the subspace is as good (a plane's two shifts and its turn come out
+/// mixed), but the subspace's translation and rotation parts are well defined: the directions at
+/// least half in one part (singular value of that part >= 1/√2).
+void DescribeUnobserved(const Eigen::Matrix<double, 6, Eigen::Dynamic>& basis,
+                        WristGeometryEstimate* out) {
+  if (basis.cols() == 0) return;
+  auto directions = [](const Eigen::MatrixXd& part) {
+    std::vector<Eigen::Vector3d> axes;
+    const Eigen::JacobiSVD<Eigen::MatrixXd> svd(part, Eigen::ComputeThinU);
+    for (int k = 0; k < svd.singularValues().size(); ++k) {
+      if (svd.singularValues()(k) >= M_SQRT1_2) axes.push_back(svd.matrixU().col(k).normalized());
+    }
+    return axes;
+  };
+  out->unobserved_translations = directions(basis.topRows<3>());
+  out->unobserved_rotations = directions(basis.bottomRows<3>());
+  for (const Eigen::Vector3d& a : out->unobserved_translations) {
+    out->unobserved += (out->unobserved.empty() ? "" : "; ") + Direction("translation along", a);
+  }
+  for (const Eigen::Vector3d& a : out->unobserved_rotations) {
+    out->unobserved += (out->unobserved.empty() ? "" : "; ") + Direction("rotation about", a);
+  }
+  if (out->unobserved.empty()) out->unobserved = "a combination of translation and rotation";
 }
 
 }  // namespace
@@ -165,12 +233,7 @@ WristGeometryEstimate WristGeometryEstimator::Estimate(const camera::RgbdFrame& 
     for (const Eigen::Vector3d& p : p_CwB_coarse_) box.extend(X_CwCwB_guess * p);
     box.min().array() -= o.crop_margin_m;
     box.max().array() += o.crop_margin_m;
-    const camera::PointCloud all =
-        camera::DepthToPointCloud(live, cv::Mat(), o.live_stride, o.min_depth_m, o.max_depth_m);
-    O3dCloud target;
-    for (const Eigen::Vector3d& p : all.points) {
-      if (box.contains(p)) target.points_.push_back(p);
-    }
+    const O3dCloud target = LiftInBox(live, box, o);
     std::shared_ptr<O3dCloud> fine = target.VoxelDownSample(o.fine_voxel_m);
     out.num_live_points = static_cast<int>(fine->points_.size());
     if (out.num_live_points < o.min_points) {
@@ -181,7 +244,7 @@ WristGeometryEstimate WristGeometryEstimator::Estimate(const camera::RgbdFrame& 
     }
     // Normals facing the camera (the origin of Cw): point-to-plane needs only their line, but a
     // consistent sign keeps the residuals' sign meaningful.
-    fine->EstimateNormals(open3d::geometry::KDTreeSearchParamHybrid(o.normal_radius_m, 30), false);
+    fine->EstimateNormals(open3d::geometry::KDTreeSearchParamHybrid(o.normal_radius_m, 15), false);
     fine->OrientNormalsTowardsCameraLocation(Eigen::Vector3d::Zero());
 
     // Coarse then fine point-to-plane ICP, bottleneck (source) onto live (target): T = δ.
@@ -247,6 +310,7 @@ WristGeometryEstimate WristGeometryEstimator::Estimate(const camera::RgbdFrame& 
     const Eigen::SelfAdjointEigenSolver<Matrix6d> eig(H_scaled);
     Matrix6d cov_scaled = Matrix6d::Zero();
     Matrix6d observed_projector = Matrix6d::Zero();
+    Eigen::Matrix<double, 6, Eigen::Dynamic> unobserved(6, 0);
     out.observed_dofs = 0;
     for (int k = 0; k < 6; ++k) {
       const Vector6d v = eig.eigenvectors().col(k);
@@ -263,12 +327,11 @@ WristGeometryEstimate WristGeometryEstimator::Estimate(const camera::RgbdFrame& 
         ++out.observed_dofs;
       } else {
         cov_scaled += o.unobserved_std_m * o.unobserved_std_m * v * v.transpose();
-        const bool turn = v.tail<3>().norm() > v.head<3>().norm();
-        out.unobserved += (out.unobserved.empty() ? "" : "; ") +
-                          (turn ? Direction("rotation about", v.tail<3>())
-                                : Direction("translation along", v.head<3>()));
+        unobserved.conservativeResize(Eigen::NoChange, unobserved.cols() + 1);
+        unobserved.col(unobserved.cols() - 1) = v;
       }
     }
+    DescribeUnobserved(unobserved, &out);
     if (out.observed_dofs < o.min_observed_dofs) {
       return done(WristGeometryStatus::kUnobservable,
                   "the object's shape fixes " + std::to_string(out.observed_dofs) +

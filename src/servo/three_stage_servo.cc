@@ -549,30 +549,11 @@ void ThreeStageServo::Stage2(const StepInputs& in, const Pose& X_RE, StepRecord*
   const double dt_s = last_step_t_s_ < 0.0 ? 0.0 : std::max(0.0, in.t_s - last_step_t_s_);
   (void)ukf_.Predict(dt_s);
   if (in.wrist != nullptr) {
-    // Lifted from where the camera was when the frame was taken (StepInputs).
-    const Pose X_RE_frame = model_.TcpPose(in.wrist_joint_state.q(views_.servo_arm));
-    // One measurement update: δ and its covariance (in Cw) → Eq. 3's X_RBt and R.
-    auto fuse = [&](const Pose& X_CwCwB, const geometry::Matrix6d& cov_CwCwB, double scale) {
-      const Pose z = ConstrainToFourDof(
-          perception::BottleneckFromWristEstimate(X_RE_frame, in.X_ECw, X_CwCwB));
-      geometry::Matrix6d R = scale * perception::BottleneckCovarianceFromWristEstimate(
-                                         X_RE_frame, in.X_ECw, X_CwCwB, cov_CwCwB);
-      for (int i = 0; i < 3; ++i) {
-        R(i, i) = std::max(R(i, i), options_.wrist_min_std_m * options_.wrist_min_std_m);
-        R(i + 3, i + 3) =
-            std::max(R(i + 3, i + 3), options_.wrist_min_std_rad * options_.wrist_min_std_rad);
-      }
-      const auto update = ukf_.Update(z, R);
-      if (update.accepted()) {
-        wrist_failures_ = 0;
-      } else if (ukf_.consecutive_rejections() >= options_.max_consecutive_rejections) {
-        const auto restart = ukf_.Initialize(z, R * 4.0);
-        (void)restart;
-        record->event = "stage 2: wrist estimates keep contradicting the filter; restarted on them";
-      }
-    };
     const auto estimate = WristEstimate(in, record);
-    if (estimate) fuse(estimate->X_CwCwB, estimate->covariance, options_.wrist_covariance_scale);
+    if (estimate) {
+      (void)FuseWrist(in, estimate->X_CwCwB, estimate->covariance, options_.wrist_covariance_scale,
+                      record);
+    }
     // The second measurement model (issue 21): the object's shape, where its print gives too
     // few features. It starts from the posterior that the features (if any) just updated, and
     // its covariance holds what the shape does not fix at the filter's value.
@@ -580,7 +561,8 @@ void ThreeStageServo::Stage2(const StepInputs& in, const Pose& X_RE, StepRecord*
     if (WantsGeometry(estimate)) {
       geometric = GeometryEstimate(in, ukf_.robot_from_test_bottleneck(), record);
       if (geometric) {
-        fuse(geometric->X_CwCwB, geometric->covariance, options_.geometry_covariance_scale);
+        (void)FuseWrist(in, geometric->X_CwCwB, geometric->covariance,
+                        options_.geometry_covariance_scale, record);
       }
     }
     if (!estimate && !geometric && ++wrist_failures_ >= options_.max_wrist_failures) {
@@ -602,6 +584,34 @@ void ThreeStageServo::Stage2(const StepInputs& in, const Pose& X_RE, StepRecord*
   Command(in.joint_state.q(views_.servo_arm), PoseLaw(X_RE, X_RBt), record);
 }
 
+bool ThreeStageServo::FuseWrist(const StepInputs& in, const Pose& X_CwCwB,
+                                const geometry::Matrix6d& cov_CwCwB, double scale,
+                                StepRecord* record) {
+  // Lifted from where the camera was when the frame was taken (StepInputs).
+  const Pose X_RE_frame = model_.TcpPose(in.wrist_joint_state.q(views_.servo_arm));
+  const Pose z =
+      ConstrainToFourDof(perception::BottleneckFromWristEstimate(X_RE_frame, in.X_ECw, X_CwCwB));
+  geometry::Matrix6d R = scale * perception::BottleneckCovarianceFromWristEstimate(
+                                     X_RE_frame, in.X_ECw, X_CwCwB, cov_CwCwB);
+  for (int i = 0; i < 3; ++i) {
+    R(i, i) = std::max(R(i, i), options_.wrist_min_std_m * options_.wrist_min_std_m);
+    R(i + 3, i + 3) =
+        std::max(R(i + 3, i + 3), options_.wrist_min_std_rad * options_.wrist_min_std_rad);
+  }
+  const auto update = ukf_.Update(z, R);
+  if (update.accepted()) {
+    wrist_failures_ = 0;
+    return true;
+  }
+  if (ukf_.consecutive_rejections() >= options_.max_consecutive_rejections) {
+    const auto restart = ukf_.Initialize(z, R * 4.0);
+    (void)restart;
+    record->event = "stage " + std::string(stage_ == Stage::kStage3 ? "3" : "2") +
+                    ": wrist estimates keep contradicting the filter; restarted on them";
+  }
+  return false;
+}
+
 // --- Stage 3 ---------------------------------------------------------------------------------
 
 void ThreeStageServo::EnterStage3(StepRecord* record) {
@@ -611,7 +621,6 @@ void ThreeStageServo::EnterStage3(StepRecord* record) {
   last_raw_theta_u_.reset();
   bidirectional_ = false;
   stage3_geometry_ = false;
-  stage3_X_RBt_.reset();
   homography_->Reset();
   record->event = "stage 3: posterior relative pose small";
 }
@@ -747,35 +756,37 @@ void ThreeStageServo::Stage3(const StepInputs& in, const Pose& X_RE, StepRecord*
 }
 
 void ThreeStageServo::Stage3Geometry(const StepInputs& in, const Pose& X_RE, StepRecord* record) {
-  record->X_RBt_estimate = X_RE;
-  // The registration starts from the filter's posterior (stage 2's; stage 3 does not update it)
-  // or from the last registration's bottleneck, which is nearer.
-  const Pose X_RBt_guess = stage3_X_RBt_ ? *stage3_X_RBt_ : ukf_.robot_from_test_bottleneck();
-  const auto geometric = GeometryEstimate(in, X_RBt_guess, record);
-  if (!geometric) {
+  // The registration is noisier frame to frame than a homography (a few mm in the plane of a
+  // top-down view, where only the silhouette's depth edges fix it) and can jump to another fit
+  // of a symmetric shape, so it goes through the filter as in stage 2: averaged, gated, and
+  // with what the shape does not fix held at the filter's value (the global prior's).
+  const double dt_s = last_step_t_s_ < 0.0 ? 0.0 : std::max(0.0, in.t_s - last_step_t_s_);
+  (void)ukf_.Predict(dt_s);
+  const auto geometric = GeometryEstimate(in, ukf_.robot_from_test_bottleneck(), record);
+  const bool fused = geometric && FuseWrist(in, geometric->X_CwCwB, geometric->covariance,
+                                            options_.geometry_covariance_scale, record);
+  if (!fused) {
     if (++stage3_failures_ >= options_.stage3_max_failures) {
       stage_ = Stage::kStage2;
       stage3_small_steps_ = 0;
       wrist_failures_ = 0;
-      stage3_X_RBt_.reset();
       record->event = "stage 3: no usable registration for " + std::to_string(stage3_failures_) +
-                      " frames (" + last_geometry_ + "); back to stage 2";
+                      " frames (" +
+                      (geometric ? std::string("rejected by the filter's gate") : last_geometry_) +
+                      "); back to stage 2";
     }
     return;
   }
   stage3_failures_ = 0;
-  const Pose X_RE_frame = model_.TcpPose(in.wrist_joint_state.q(views_.servo_arm));
-  const Pose& delta = geometric->X_CwCwB;
-  const Pose X_RBt =
-      ConstrainToFourDof(perception::BottleneckFromWristEstimate(X_RE_frame, in.X_ECw, delta));
-  stage3_X_RBt_ = X_RBt;
+  const Pose X_RBt = ConstrainToFourDof(ukf_.robot_from_test_bottleneck());
+  record->X_RBt_estimate = X_RBt;
   // The error in the homography's units, so that the same thresholds apply: the TCP's way to
-  // the registration's bottleneck (in the TCP frame, over the object's depth at the bottleneck,
-  // as e_ν's ρm - m* is a displacement over Z*) and its turn. Taken from the 4-DoF-constrained
+  // the posterior bottleneck (in the TCP frame, over the object's depth at the bottleneck, as
+  // e_ν's ρm - m* is a displacement over Z*) and its turn. Taken from the 4-DoF-constrained
   // bottleneck, it holds only what the law controls: a tilt error of the registration (held,
   // not servoed, in 4-DoF) would otherwise stay in e for ever.
   const double Z_star_m = geometry_->centroid_in_bottleneck_camera().z();
-  const Pose X_EBt = X_RE_frame.inverse() * X_RBt;
+  const Pose X_EBt = X_RE.inverse() * X_RBt;
   Vector6d e;
   e.head<3>() = X_EBt.translation() / Z_star_m;
   e.tail<3>() = geometry::LogSO3(X_EBt.rotation());
@@ -793,7 +804,11 @@ void ThreeStageServo::Stage3Geometry(const StepInputs& in, const Pose& X_RE, Ste
         mean.tail<3>().norm() < options_.law.converged_rotation_rad) {
       stage_ = Stage::kConverged;
       X_RBt_final_ = X_RE;
-      record->event = "converged (on the wrist depth)";
+      record->event = "converged (on the wrist depth" +
+                      (geometric->unobserved.empty()
+                           ? std::string(")")
+                           : "; not observed by the shape, held at the filter's prior: " +
+                                 geometric->unobserved + ")");
       return;
     }
   }

@@ -111,6 +111,9 @@ struct WristGeometryEstimate {
   /// "translation along (0.00, 0.99, 0.10); rotation about (0.01, 0.99, 0.10)".
   int observed_dofs = 0;
   std::string unobserved;
+  /// The same as axes in Cw (unit): the translations and the rotations (about the object's
+  /// centre) that the unobserved directions contain.
+  std::vector<Eigen::Vector3d> unobserved_translations, unobserved_rotations;
   double total_ms = 0.0;
 
   bool ok() const { return status == WristGeometryStatus::kOk; }

@@ -267,6 +267,11 @@ class ThreeStageServo final : public VisualServo {
   /// nullopt on failure (last_geometry_ says why).
   std::optional<perception::WristGeometryEstimate> GeometryEstimate(
       const StepInputs& in, const geometry::Pose& X_RBt_guess, StepRecord* record);
+  /// One UKF measurement update with a wrist δ = X_CwCwB and its covariance (in Cw): Eq. 3's
+  /// X_RBt from where the camera was at the frame, R scaled and floored (wrist_min_std_*); after
+  /// max_consecutive_rejections the filter restarts on it. True if the gate accepted it.
+  bool FuseWrist(const StepInputs& in, const geometry::Pose& X_CwCwB,
+                 const geometry::Matrix6d& cov_CwCwB, double scale, StepRecord* record);
   /// What the wrist camera's last measurements said, for failure messages ("the wrist camera
   /// found 3 features on the task object (needs 15) and the geometric measurement ...").
   std::string WristSummary() const;
@@ -318,7 +323,6 @@ class ThreeStageServo final : public VisualServo {
   std::optional<Eigen::Vector3d> last_raw_theta_u_;  ///< θu of the last homography, used or not.
   bool bidirectional_ = false;
   bool stage3_geometry_ = false;  ///< Stage 3 runs on the wrist depth (too few matches).
-  std::optional<geometry::Pose> stage3_X_RBt_;  ///< Its last registration's bottleneck.
   std::string last_features_;  ///< The last feature measurement's outcome, for messages.
   std::string last_geometry_;  ///< The last geometric measurement's, "" if none was made.
   double last_step_t_s_ = -1.0;

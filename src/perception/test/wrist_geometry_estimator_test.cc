@@ -54,6 +54,8 @@ TEST(WristGeometryEstimator, ShapeAloneRecoversTheCameraMotion) {
   const WristGeometryEstimator estimator(bottleneck.frame, bottleneck.mask);
   const WristGeometryEstimate e = estimator.Estimate(live.frame, guess);
   ASSERT_TRUE(e.ok()) << e.message;
+  std::printf("  %s, %d bottleneck and %d live points, %.1f ms\n", e.message.c_str(),
+              e.num_bottleneck_points, e.num_live_points, e.total_ms);
   EXPECT_EQ(e.observed_dofs, 6) << e.unobserved;
   EXPECT_GT(e.fitness, 0.8);
   EXPECT_LT(e.rmse_m, 0.0015);
@@ -89,8 +91,11 @@ TEST(WristGeometryEstimator, FlatPatchObservesThreeDirectionsAndKeepsTheGuessInP
   const WristGeometryEstimate e = estimator.Estimate(live.frame, guess);
   ASSERT_TRUE(e.ok()) << e.message;
   EXPECT_EQ(e.observed_dofs, 3) << e.unobserved;
-  EXPECT_NE(e.unobserved.find("translation along"), std::string::npos) << e.unobserved;
-  EXPECT_NE(e.unobserved.find("rotation about"), std::string::npos) << e.unobserved;
+  // The two shifts in the plane and the turn about its normal (Cw's z: the camera looks down).
+  ASSERT_EQ(e.unobserved_translations.size(), 2u) << e.unobserved;
+  ASSERT_EQ(e.unobserved_rotations.size(), 1u) << e.unobserved;
+  EXPECT_GT(std::abs(e.unobserved_rotations[0].z()), 0.99) << e.unobserved;
+  for (const Eigen::Vector3d& a : e.unobserved_translations) EXPECT_LT(std::abs(a.z()), 0.05);
   const Eigen::Vector3d error = e.X_CwCwB.translation() - truth.translation();
   EXPECT_LT(std::abs(error.z()), 0.001) << "the normal's offset is observed";
   EXPECT_NEAR(error.x(), 0.005, 0.001) << "the in-plane offset is held at the guess";
@@ -119,7 +124,9 @@ TEST(WristGeometryEstimator, ABarSeenFromAboveLeavesItsLengthUnobserved) {
     const WristGeometryEstimate e = estimator.Estimate(live.frame, guess);
     ASSERT_TRUE(e.ok()) << e.message;
     EXPECT_EQ(e.observed_dofs, 5) << e.unobserved;
-    EXPECT_EQ(e.unobserved.rfind("translation along", 0), 0u) << e.unobserved;
+    ASSERT_EQ(e.unobserved_translations.size(), 1u) << e.unobserved;
+    EXPECT_TRUE(e.unobserved_rotations.empty()) << e.unobserved;
+    EXPECT_GT(std::abs(e.unobserved_translations[0].dot(along_C)), 0.95) << e.unobserved;
     const Eigen::Vector3d error = e.X_CwCwB * c - c;  // The truth is the identity.
     EXPECT_NEAR(error.dot(along_C), offset_C.dot(along_C), 0.0005) << "held at the guess";
     EXPECT_LT((error - error.dot(along_C) * along_C).norm(), 0.001) << "the rest is measured";
