@@ -14,6 +14,10 @@
 //            converted from the camera to the TCP through the calibrated hand-eye; bi-directional
 //            filtering near convergence; converged when e stays below thresholds.
 //
+// Plain objects (issue 21): where the wrist camera's features are too few, its depth is
+// registered to the bottleneck's (perception::WristGeometryEstimator): in stage 1 to verify the
+// prior, in stage 2 as a second UKF measurement model, in stage 3 in place of the homography.
+//
 // Robustness (Section IV-B): stage 1 is re-run when the wrist camera does not find the object
 // after reaching the prior; the global camera is re-checked at a low rate and a moved object
 // sends the servo back to stage 1; when matches vanish (occlusion) the arm holds still and the
