@@ -93,7 +93,7 @@ void ThreeStageServoOptions::Validate() const {
   Require(object_moved_m > 0.0 && object_moved_rad > 0.0,
           "object_moved_m / object_moved_rad must be > 0");
   Require(timeout_s > 0.0, "timeout_s must be > 0");
-  Require(geometry_below_inliers >= 0, "geometry_below_inliers must be >= 0");
+  Require(geometry_below_matches >= 0, "geometry_below_matches must be >= 0");
   Require(geometry_min_observed_dofs >= 1 && geometry_min_observed_dofs <= 6,
           "geometry_min_observed_dofs must be in [1, 6]");
   Require(geometry_covariance_scale > 0.0 && std::isfinite(geometry_covariance_scale),
@@ -133,7 +133,7 @@ ThreeStageServo::ThreeStageServo(BottleneckViews views, const kinematics::ArmMod
                                                             views_.wrist_mask, options_.wrist);
   homography_ = std::make_unique<perception::HomographyEstimator>(
       views_.wrist_frame, views_.wrist_mask, options_.homography);
-  if (options_.use_geometry && options_.geometry_below_inliers > 0) {
+  if (options_.use_geometry && options_.geometry_below_matches > 0) {
     geometry_ = std::make_unique<perception::WristGeometryEstimator>(
         views_.wrist_frame, views_.wrist_mask, options_.geometry);
   }
@@ -281,10 +281,13 @@ void ThreeStageServo::Stage1(const StepInputs& in, std::optional<GlobalObservati
     std::optional<Pose> sample;
     if (estimate && estimate->num_inliers >= options_.stage2_min_inliers) {
       sample = perception::BottleneckFromWristEstimate(X_RE_frame, in.X_ECw, estimate->X_CwCwB);
-    } else if (WantsGeometry(estimate)) {
+    } else if (WantsGeometry() && NearPrior(X_RE)) {
       // Too few features to verify the prior (a plain object): does the object's shape agree
       // with it? The registration starts from the prior, so a right prior is confirmed and
-      // refined, a wrong one finds no surface to fit (issue 21).
+      // refined, a wrong one finds no surface to fit (issue 21). Only near the prior, as the
+      // paper verifies it there: on the way, a printed object seen small and far has too few
+      // matches too (8-13 at 30 cm on insert_pencil), and its features, not its shape, should
+      // start stage 2 once it is close.
       const auto geometric = GeometryEstimate(in, *X_RBt_prior_, record);
       if (geometric && geometric->observed_dofs >= options_.geometry_min_observed_dofs) {
         sample = perception::BottleneckFromWristEstimate(X_RE_frame, in.X_ECw, geometric->X_CwCwB);
@@ -357,6 +360,12 @@ void ThreeStageServo::Stage1(const StepInputs& in, std::optional<GlobalObservati
     return;
   }
   Command(in.joint_state.q(views_.servo_arm), PoseLaw(X_RE, X_RBt), record);
+}
+
+bool ThreeStageServo::NearPrior(const Pose& X_RE) const {
+  return X_RBt_prior_ &&
+         geometry::TranslationDistance(X_RE, *X_RBt_prior_) < 2.0 * options_.prior_reached_m &&
+         geometry::RotationDistance(X_RE, *X_RBt_prior_) < 2.0 * options_.prior_reached_rad;
 }
 
 bool ThreeStageServo::NearRejectedPrior(const Pose& X_RBt) const {
@@ -478,6 +487,7 @@ std::optional<perception::WristEstimate> ThreeStageServo::WristEstimate(const St
   record->wrist_inliers = estimate.num_inliers;
   record->wrist_pairs =
       SubsamplePairs(estimate.inlier_pixels_bottleneck, estimate.inlier_pixels_live);
+  last_wrist_matches_ = estimate.num_unidirectional;
   last_features_ = "the wrist camera found " + std::to_string(estimate.num_unidirectional) +
                    " feature matches on the task object, " + std::to_string(estimate.num_inliers) +
                    " of them inliers (stage 2 needs " +
@@ -490,10 +500,8 @@ std::optional<perception::WristEstimate> ThreeStageServo::WristEstimate(const St
   return estimate;
 }
 
-bool ThreeStageServo::WantsGeometry(
-    const std::optional<perception::WristEstimate>& features) const {
-  return geometry_ != nullptr &&
-         (!features || features->num_inliers < options_.geometry_below_inliers);
+bool ThreeStageServo::WantsGeometry() const {
+  return geometry_ != nullptr && last_wrist_matches_ < options_.geometry_below_matches;
 }
 
 std::optional<perception::WristGeometryEstimate> ThreeStageServo::GeometryEstimate(
@@ -558,7 +566,7 @@ void ThreeStageServo::Stage2(const StepInputs& in, const Pose& X_RE, StepRecord*
     // few features. It starts from the posterior that the features (if any) just updated, and
     // its covariance holds what the shape does not fix at the filter's value.
     std::optional<perception::WristGeometryEstimate> geometric;
-    if (WantsGeometry(estimate)) {
+    if (WantsGeometry()) {
       geometric = GeometryEstimate(in, ukf_.robot_from_test_bottleneck(), record);
       if (geometric) {
         (void)FuseWrist(in, geometric->X_CwCwB, geometric->covariance,
@@ -639,13 +647,13 @@ void ThreeStageServo::Stage3(const StepInputs& in, const Pose& X_RE, StepRecord*
   const perception::HomographyEstimate h =
       homography_->Estimate(*in.wrist, cv::Mat(), bidirectional_);
   record->wrist_ms += WallMs(start);
-  if (geometry_ != nullptr && h.num_unidirectional < options_.geometry_below_inliers) {
+  if (geometry_ != nullptr && h.num_unidirectional < options_.geometry_below_matches) {
     // Too few features on the object for a homography (a plain object): finish on its shape.
     stage3_geometry_ = true;
     stage3_errors_.clear();
     last_features_ = "the wrist camera found " + std::to_string(h.num_unidirectional) +
                      " feature matches on the task object in stage 3 (the homography uses " +
-                     std::to_string(options_.geometry_below_inliers) + ")";
+                     std::to_string(options_.geometry_below_matches) + ")";
     record->event = "stage 3: " + std::to_string(h.num_unidirectional) +
                     " feature matches, too few for the homography; on the wrist depth";
     Stage3Geometry(in, X_RE, record);

@@ -779,7 +779,7 @@ void Visit(Fields& f, servo::ThreeStageServoOptions& o) {
   f.Flag("stage3_tilt_from_depth", o.stage3_tilt_from_depth);
   f.Integer("stage3_max_failures", o.stage3_max_failures, Ge(1), "steps");
   f.Flag("use_geometry", o.use_geometry);
-  f.Integer("geometry_below_inliers", o.geometry_below_inliers, Ge(0), "inliers, 0 = never");
+  f.Integer("geometry_below_matches", o.geometry_below_matches, Ge(0), "matches, 0 = never");
   f.Integer("geometry_min_observed_dofs", o.geometry_min_observed_dofs, Closed(1.0, 6.0),
             "directions");
   f.Number("geometry_covariance_scale", o.geometry_covariance_scale, Gt(0.0));

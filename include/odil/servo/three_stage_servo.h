@@ -177,10 +177,13 @@ struct ThreeStageServoOptions {
   /// measurement (a second model for the UKF), stage 3 on geometry.
   bool use_geometry = true;
   /// Features where the object has print, shape where it has not: the geometric measurement is
-  /// made in a step whose feature measurement has fewer inliers than this (stage 2's 15 by
-  /// default); in stage 3, when the homography has fewer matches than this. 0: never.
-  int geometry_below_inliers = 15;
-  /// Stage 1 -> 2 on geometry needs at least this many observed directions (4-DoF: 4).
+  /// made in a step whose feature measurement found fewer than this many matches on the task
+  /// object (a plain object: 0-7; a printed one: dozens), and in stage 3 when the homography has
+  /// fewer. Matches, not inliers: a printed object far away or half hidden has many matches but
+  /// few inliers, and its features are the better measurement once they agree. 0: never.
+  int geometry_below_matches = 15;
+  /// Stage 1 -> 2 on geometry (tried within twice prior_reached_m / _rad of the prior) needs at
+  /// least this many observed directions (4-DoF: 4).
   int geometry_min_observed_dofs = 4;
   /// Factor on the geometric covariance for the UKF (as wrist_covariance_scale for features).
   double geometry_covariance_scale = 1.0;
@@ -263,10 +266,13 @@ class ThreeStageServo final : public VisualServo {
   /// Hands this step's global frame to the worker, and takes the result that is due.
   std::optional<GlobalObservation> GlobalPerception(const StepInputs& in, StepRecord* record);
   bool NearRejectedPrior(const geometry::Pose& X_RBt) const;
+  /// The TCP within twice prior_reached_m / prior_reached_rad of the prior.
+  bool NearPrior(const geometry::Pose& X_RE) const;
   /// One wrist estimate → Eq. 3 sample; nullopt on failure.
   std::optional<perception::WristEstimate> WristEstimate(const StepInputs& in, StepRecord* record);
-  /// Whether a feature estimate is too weak, so that the geometric measurement is made.
-  bool WantsGeometry(const std::optional<perception::WristEstimate>& features) const;
+  /// Whether the last feature measurement found too few matches (geometry_below_matches), so
+  /// that the geometric measurement is made.
+  bool WantsGeometry() const;
   /// The geometric measurement from the guess X_RBt_guess (the prior or the UKF's mean) → δ;
   /// nullopt on failure (last_geometry_ says why).
   std::optional<perception::WristGeometryEstimate> GeometryEstimate(
@@ -328,6 +334,7 @@ class ThreeStageServo final : public VisualServo {
   bool bidirectional_ = false;
   bool stage3_geometry_ = false;  ///< Stage 3 runs on the wrist depth (too few matches).
   std::string last_features_;  ///< The last feature measurement's outcome, for messages.
+  int last_wrist_matches_ = 0;  ///< Its matches on the task object.
   std::string last_geometry_;  ///< The last geometric measurement's, "" if none was made.
   double last_step_t_s_ = -1.0;
   double last_global_check_t_s_ = -1e9;
