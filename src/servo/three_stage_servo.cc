@@ -724,27 +724,18 @@ void ThreeStageServo::Stage3(const StepInputs& in, const Pose& X_RE, StepRecord*
                       "); tilt from the homography";
     }
   }
-  stage3_errors_.push_back(e);
-  while (static_cast<int>(stage3_errors_.size()) > options_.converge_window) {
-    stage3_errors_.pop_front();
-  }
+  const bool converged = Stage3Converged(e);
   record->error_translation_m = e.head<3>().norm();  // |ρm - m*| incl. ρ - 1 (normalized).
   record->error_rotation_rad = e.tail<3>().norm();
   if (!bidirectional_ && perception::BidirectionalFilteringApplies(e, options_.homography)) {
     bidirectional_ = true;
     record->event = "stage 3: bi-directional filtering on";
   }
-  if (static_cast<int>(stage3_errors_.size()) == options_.converge_window) {
-    Vector6d mean = Vector6d::Zero();
-    for (const Vector6d& past : stage3_errors_) mean += past;
-    mean /= static_cast<double>(stage3_errors_.size());
-    if (mean.head<3>().norm() < options_.law.converged_translation &&
-        mean.tail<3>().norm() < options_.law.converged_rotation_rad) {
-      stage_ = Stage::kConverged;
-      X_RBt_final_ = X_RE;
-      record->event = "converged";
-      return;
-    }
+  if (converged) {
+    stage_ = Stage::kConverged;
+    X_RBt_final_ = X_RE;
+    record->event = "converged";
+    return;
   }
   // v = -λ L̂⁻¹ e in the camera frame (Z* from the bottleneck depth), then the TCP twist in R
   // through the calibrated hand-eye and FK.
@@ -798,29 +789,33 @@ void ThreeStageServo::Stage3Geometry(const StepInputs& in, const Pose& X_RE, Ste
   Vector6d e;
   e.head<3>() = X_EBt.translation() / Z_star_m;
   e.tail<3>() = geometry::LogSO3(X_EBt.rotation());
+  record->error_translation_m = e.head<3>().norm();
+  record->error_rotation_rad = e.tail<3>().norm();
+  if (Stage3Converged(e)) {
+    stage_ = Stage::kConverged;
+    X_RBt_final_ = X_RE;
+    record->event =
+        "converged (on the wrist depth" +
+        (geometric->unobserved.empty()
+             ? std::string(")")
+             : "; not observed by the shape, held at the filter's prior: " + geometric->unobserved +
+                   ")");
+    return;
+  }
+  Command(in.joint_state.q(views_.servo_arm), PoseLaw(X_RE, X_RBt), record);
+}
+
+bool ThreeStageServo::Stage3Converged(const Vector6d& e) {
   stage3_errors_.push_back(e);
   while (static_cast<int>(stage3_errors_.size()) > options_.converge_window) {
     stage3_errors_.pop_front();
   }
-  record->error_translation_m = e.head<3>().norm();
-  record->error_rotation_rad = e.tail<3>().norm();
-  if (static_cast<int>(stage3_errors_.size()) == options_.converge_window) {
-    Vector6d mean = Vector6d::Zero();
-    for (const Vector6d& past : stage3_errors_) mean += past;
-    mean /= static_cast<double>(stage3_errors_.size());
-    if (mean.head<3>().norm() < options_.law.converged_translation &&
-        mean.tail<3>().norm() < options_.law.converged_rotation_rad) {
-      stage_ = Stage::kConverged;
-      X_RBt_final_ = X_RE;
-      record->event = "converged (on the wrist depth" +
-                      (geometric->unobserved.empty()
-                           ? std::string(")")
-                           : "; not observed by the shape, held at the filter's prior: " +
-                                 geometric->unobserved + ")");
-      return;
-    }
-  }
-  Command(in.joint_state.q(views_.servo_arm), PoseLaw(X_RE, X_RBt), record);
+  if (static_cast<int>(stage3_errors_.size()) < options_.converge_window) return false;
+  Vector6d mean = Vector6d::Zero();
+  for (const Vector6d& past : stage3_errors_) mean += past;
+  mean /= static_cast<double>(stage3_errors_.size());
+  return mean.head<3>().norm() < options_.law.converged_translation &&
+         mean.tail<3>().norm() < options_.law.converged_rotation_rad;
 }
 
 // --- Shared pieces ---------------------------------------------------------------------------

@@ -288,6 +288,9 @@ class ThreeStageServo final : public VisualServo {
   /// Stage 3 on the wrist depth: the pose law on the registration's bottleneck, converged on
   /// its error at the object, under the homography's thresholds.
   void Stage3Geometry(const StepInputs& in, const geometry::Pose& X_RE, StepRecord* record);
+  /// Adds e to the last converge_window used frames; true when their mean meets the law's
+  /// convergence thresholds (Section III-E: "converged when e stays below thresholds").
+  bool Stage3Converged(const geometry::Vector6d& e);
   /// The decoupled law towards X_RB_target (4-DoF: target tilt from the demo bottleneck).
   geometry::Vector6d PoseLaw(const geometry::Pose& X_RE, const geometry::Pose& X_RB_target) const;
   /// Applies the speed limits, then differential IK for one period.
