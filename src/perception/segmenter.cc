@@ -12,6 +12,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "color_bins.h"
 #include "odil/camera/intrinsics.h"
 #include "odil/camera/point_cloud.h"
 #include "odil/perception/random_seed.h"
@@ -35,28 +36,8 @@ double Quantile(std::vector<double>& values, double q) {
 }
 
 int ColorBin(const Eigen::Vector3d& rgb, const ClusterSegmenterOptions& o) {
-  const double r = rgb[0], g = rgb[1], b = rgb[2];
-  const double v = std::max({r, g, b});
-  const double c = v - std::min({r, g, b});
-  const double s = v > 0.0 ? c / v : 0.0;
-  // Dark pixels have a meaningless saturation too (noise over a small v).
-  constexpr double kDarkValue = 0.12;
-  if (s < o.achromatic_saturation || v < kDarkValue) {
-    const int vb = std::min(o.value_bins - 1, static_cast<int>(v * o.value_bins));
-    return o.hue_bins * o.saturation_bins + vb;
-  }
-  double h;  // [0, 6)
-  if (v == r) {
-    h = std::fmod((g - b) / c + 6.0, 6.0);
-  } else if (v == g) {
-    h = (b - r) / c + 2.0;
-  } else {
-    h = (r - g) / c + 4.0;
-  }
-  const int hb = std::min(o.hue_bins - 1, static_cast<int>(h / 6.0 * o.hue_bins));
-  const double s_rel = (s - o.achromatic_saturation) / (1.0 - o.achromatic_saturation);
-  const int sb = std::min(o.saturation_bins - 1, static_cast<int>(s_rel * o.saturation_bins));
-  return hb * o.saturation_bins + sb;
+  return internal::ColorBin(rgb,
+                            {o.hue_bins, o.saturation_bins, o.value_bins, o.achromatic_saturation});
 }
 
 std::vector<double> ColorHistogram(const camera::PointCloud& cloud,
@@ -702,23 +683,74 @@ SegmentationResult ClusterSegmenter::Segment(const camera::RgbdFrame& live) {
     if (second < 0 || c.score > r.candidates[static_cast<std::size_t>(second)].score) second = i;
   }
   r.timings.score_ms = score_watch.ElapsedMs();
-  r.best_candidate = best;
-  if (best >= 0) r.score = r.candidates[static_cast<std::size_t>(best)].score;
-  if (second >= 0) r.runner_up_score = r.candidates[static_cast<std::size_t>(second)].score;
-  if (best < 0 || r.score < o.min_score) {
-    r.status = SegmentationStatus::kNoMatchingCluster;
+  // The colour rescues (see color_rescue_min_similarity): outside the gates, but coloured like
+  // the demo object, most similar first.
+  std::vector<int> rescues;
+  if (o.color_rescue_min_similarity > 0.0 && o.max_color_rescues > 0) {
+    for (int i = 0; i < static_cast<int>(r.candidates.size()); ++i) {
+      const ClusterCandidate& c = r.candidates[static_cast<std::size_t>(i)];
+      if (!c.passed_gates && c.color_similarity >= o.color_rescue_min_similarity) {
+        rescues.push_back(i);
+      }
+    }
+    std::stable_sort(rescues.begin(), rescues.end(), [&r](int a, int b) {
+      return r.candidates[static_cast<std::size_t>(a)].color_similarity >
+             r.candidates[static_cast<std::size_t>(b)].color_similarity;
+    });
+  }
+  const double best_score = best >= 0 ? r.candidates[static_cast<std::size_t>(best)].score : 0.0;
+  if (best < 0 || best_score < o.min_score) {
     std::ostringstream msg;
     msg << r.candidates.size() << " clusters, ";
     if (best < 0) {
       msg << "none within the size gate (max_size_ratio " << o.max_size_ratio
           << ") able to reach min_score " << o.min_score;
     } else {
-      msg << "best score " << r.score << " < min_score " << o.min_score;
+      msg << "best score " << best_score << " < min_score " << o.min_score;
     }
+    // No gated candidate, but one coloured like the demo object and no bigger than it (within
+    // max_size_ratio: what hides part of an object makes it smaller, never bigger): it becomes
+    // the best, for registration to verify. A plain object half hidden leaves the size gate,
+    // and a plain look-alike of another colour cannot reach min_score, so without this the
+    // object in view of the camera is "not found" (hang_pan 4dof+ with plain task objects,
+    // seeds 1-2: the pan's handle hidden, colour similarity 0.97).
+    const auto no_bigger = [&](int i) {
+      const ClusterCandidate& c = r.candidates[static_cast<std::size_t>(i)];
+      const double dims_live[3] = {c.height_m, c.major_extent_m, c.minor_extent_m};
+      for (int k = 0; k < 3; ++k) {
+        if (std::log(std::max(dims_live[k], 1e-4) / std::max(dims_demo[k], 1e-4)) > log_max_ratio) {
+          return false;
+        }
+      }
+      return true;
+    };
+    const auto it = std::find_if(rescues.begin(), rescues.end(), no_bigger);
+    if (it == rescues.end()) {
+      r.best_candidate = best;
+      r.score = best_score;
+      if (second >= 0) r.runner_up_score = r.candidates[static_cast<std::size_t>(second)].score;
+      r.status = SegmentationStatus::kNoMatchingCluster;
+      r.message = msg.str();
+      r.timings.total_ms = total.ElapsedMs();
+      return r;
+    }
+    const int rescued = *it;
+    rescues.erase(it);
+    second = best;  // The gated one below min_score, if any, is the runner-up.
+    best = rescued;
+    r.best_color_rescue = true;
+    msg << "; candidate " << rescued << " (colour similarity "
+        << r.candidates[static_cast<std::size_t>(rescued)].color_similarity << ", "
+        << (r.candidates[static_cast<std::size_t>(rescued)].rejected_by.empty()
+                ? std::string("below min_score")
+                : "outside the " + r.candidates[static_cast<std::size_t>(rescued)].rejected_by +
+                      " gate")
+        << ") taken for its colour";
     r.message = msg.str();
-    r.timings.total_ms = total.ElapsedMs();
-    return r;
   }
+  r.best_candidate = best;
+  r.score = r.candidates[static_cast<std::size_t>(best)].score;
+  if (second >= 0) r.runner_up_score = r.candidates[static_cast<std::size_t>(second)].score;
 
   Stopwatch mask_watch;
   const Plane& support = cluster_planes[static_cast<std::size_t>(best)];
@@ -757,29 +789,16 @@ SegmentationResult ClusterSegmenter::Segment(const camera::RgbdFrame& live) {
     if (static_cast<int>(r.alternatives.size()) >= o.max_alternatives) break;
     if (!taken(i)) add_alternative(i, false);
   }
-  // Colour rescues: outside the gates, but printed like the demo object.
-  if (o.color_rescue_min_similarity > 0.0 && o.max_color_rescues > 0) {
-    std::vector<int> rescues;
-    for (int i = 0; i < static_cast<int>(r.candidates.size()); ++i) {
-      const ClusterCandidate& c = r.candidates[static_cast<std::size_t>(i)];
-      if (!c.passed_gates && c.color_similarity >= o.color_rescue_min_similarity) {
-        rescues.push_back(i);
-      }
-    }
-    std::stable_sort(rescues.begin(), rescues.end(), [&r](int a, int b) {
-      return r.candidates[static_cast<std::size_t>(a)].color_similarity >
-             r.candidates[static_cast<std::size_t>(b)].color_similarity;
-    });
-    int added = 0;
-    for (int i : rescues) {
-      if (added >= o.max_color_rescues) break;
-      if (taken(i)) continue;
-      add_alternative(i, true);
-      ++added;
-    }
+  // Colour rescues: outside the gates, but coloured like the demo object.
+  int added = r.best_color_rescue ? 1 : 0;
+  for (int i : rescues) {
+    if (added >= o.max_color_rescues) break;
+    if (taken(i)) continue;
+    add_alternative(i, true);
+    ++added;
   }
   r.timings.mask_ms = mask_watch.ElapsedMs();
-  if (r.score - r.runner_up_score < o.min_score_margin) {
+  if (!r.best_color_rescue && r.score - r.runner_up_score < o.min_score_margin) {
     r.status = SegmentationStatus::kAmbiguous;
     std::ostringstream msg;
     msg << "best score " << r.score << " and runner-up " << r.runner_up_score

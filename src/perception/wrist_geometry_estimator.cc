@@ -11,6 +11,7 @@
 #include <Eigen/SVD>
 #include <cmath>
 #include <cstdio>
+#include <opencv2/core.hpp>
 #include <stdexcept>
 
 #include "odil/camera/intrinsics.h"
@@ -18,6 +19,7 @@
 #include "odil/geometry/so3.h"
 #include "odil/perception/random_seed.h"
 #include "open3d_convert.h"
+#include "silhouette_term.h"
 
 namespace odil::perception {
 namespace {
@@ -63,6 +65,28 @@ std::string Direction(const char* what, const Eigen::Vector3d& axis) {
   return text;
 }
 
+/// The image rectangle of `box` (camera frame), grown by margin_px; the whole frame if the box
+/// reaches behind min_depth_m.
+cv::Rect ProjectedBox(const camera::Intrinsics& K, const Eigen::AlignedBox3d& box,
+                      double min_depth_m, int margin_px) {
+  double u_min = K.width, u_max = -1.0, v_min = K.height, v_max = -1.0;
+  for (int corner = 0; corner < 8; ++corner) {
+    const Eigen::Vector3d p = box.corner(static_cast<Eigen::AlignedBox3d::CornerType>(corner));
+    if (p.z() <= min_depth_m) return cv::Rect(0, 0, K.width, K.height);
+    const Eigen::Vector2d px = camera::Project(K, p);
+    u_min = std::min(u_min, px.x());
+    u_max = std::max(u_max, px.x());
+    v_min = std::min(v_min, px.y());
+    v_max = std::max(v_max, px.y());
+  }
+  const int u0 = std::max(0, static_cast<int>(std::floor(u_min)) - margin_px);
+  const int v0 = std::max(0, static_cast<int>(std::floor(v_min)) - margin_px);
+  const int u1 = std::min(K.width - 1, static_cast<int>(std::ceil(u_max)) + margin_px);
+  const int v1 = std::min(K.height - 1, static_cast<int>(std::ceil(v_max)) + margin_px);
+  if (u1 < u0 || v1 < v0) return cv::Rect();
+  return cv::Rect(u0, v0, u1 - u0 + 1, v1 - v0 + 1);
+}
+
 /// The live points inside `box` (in the camera frame), lifted at every options.live_stride-th
 /// pixel of the box's image: only the pixels the box projects to are visited (the whole frame
 /// took 10 ms at 640x480, the box's image a fraction of that).
@@ -70,26 +94,9 @@ O3dCloud LiftInBox(const camera::RgbdFrame& frame, const Eigen::AlignedBox3d& bo
                    const WristGeometryOptions& o) {
   O3dCloud cloud;
   const camera::Intrinsics& K = frame.intrinsics;
-  // The box's image: its corners in front of the camera, or the whole frame if it reaches
-  // behind (z <= min depth): then nothing behind is lifted anyway.
-  double u_min = K.width, u_max = -1.0, v_min = K.height, v_max = -1.0;
-  bool whole = false;
-  for (int corner = 0; corner < 8; ++corner) {
-    const Eigen::Vector3d p = box.corner(static_cast<Eigen::AlignedBox3d::CornerType>(corner));
-    if (p.z() <= o.min_depth_m) {
-      whole = true;
-      break;
-    }
-    const Eigen::Vector2d px = camera::Project(K, p);
-    u_min = std::min(u_min, px.x());
-    u_max = std::max(u_max, px.x());
-    v_min = std::min(v_min, px.y());
-    v_max = std::max(v_max, px.y());
-  }
-  const int u0 = whole ? 0 : std::max(0, static_cast<int>(std::floor(u_min)));
-  const int u1 = whole ? K.width - 1 : std::min(K.width - 1, static_cast<int>(std::ceil(u_max)));
-  const int v0 = whole ? 0 : std::max(0, static_cast<int>(std::floor(v_min)));
-  const int v1 = whole ? K.height - 1 : std::min(K.height - 1, static_cast<int>(std::ceil(v_max)));
+  const cv::Rect image = ProjectedBox(K, box, o.min_depth_m, 0);
+  const int u0 = image.x, u1 = image.x + image.width - 1;
+  const int v0 = image.y, v1 = image.y + image.height - 1;
   for (int v = v0; v <= v1; v += o.live_stride) {
     const float* row = frame.depth_m.ptr<float>(v);
     for (int u = u0; u <= u1; u += o.live_stride) {
@@ -100,6 +107,44 @@ O3dCloud LiftInBox(const camera::RgbdFrame& frame, const Eigen::AlignedBox3d& bo
     }
   }
   return cloud;
+}
+
+/// The point-to-plane normal equations at X in object-centred coordinates ξ' = [δu; δθ] about
+/// c_Cw: residual n·(p - q) per bottleneck point with a live point within max_distance_m, row
+/// J = [n; (p - c) × n].
+struct GeometricEquations {
+  Matrix6d H = Matrix6d::Zero();
+  Vector6d g = Vector6d::Zero();
+  double sum_r2 = 0.0;
+  int matched = 0;
+};
+GeometricEquations Geometric(const std::vector<Eigen::Vector3d>& p_CwB, const O3dCloud& live,
+                             const open3d::geometry::KDTreeFlann& tree, const Pose& X,
+                             const Eigen::Vector3d& c_Cw, double max_distance_m) {
+  GeometricEquations out;
+  std::vector<int> index(1);
+  std::vector<double> distance2(1);
+  for (const Eigen::Vector3d& b : p_CwB) {
+    const Eigen::Vector3d p = X * b;
+    if (tree.SearchHybrid(p, max_distance_m, 1, index, distance2) < 1) continue;
+    const Eigen::Vector3d& q = live.points_[static_cast<std::size_t>(index[0])];
+    const Eigen::Vector3d& n = live.normals_[static_cast<std::size_t>(index[0])];
+    const double r = n.dot(p - q);
+    Vector6d J;
+    J.head<3>() = n;
+    J.tail<3>() = (p - c_Cw).cross(n);
+    out.H += J * J.transpose();
+    out.g += J * r;
+    out.sum_r2 += r * r;
+    ++out.matched;
+  }
+  return out;
+}
+
+/// X moved by ξ' = [δu; δθ] about c_Cw: p' = Exp(δθ)(p - c) + c + δu.
+Pose MovedAbout(const Pose& X, const Vector6d& step, const Eigen::Vector3d& c_Cw) {
+  const Eigen::Quaterniond dR = geometry::ExpSO3(step.tail<3>());
+  return Pose(dR * X.rotation(), dR * (X.translation() - c_Cw) + c_Cw + step.head<3>());
 }
 
 /// The unobserved subspace (orthonormal columns, [δu; L δθ]) as the translations and rotations
@@ -168,6 +213,19 @@ void WristGeometryOptions::Validate() const {
   Require(max_observed_std_m > 0.0 && unobserved_std_m > max_observed_std_m,
           "need 0 < max_observed_std_m < unobserved_std_m");
   Require(min_observed_dofs >= 1 && min_observed_dofs <= 6, "min_observed_dofs must be in [1, 6]");
+  Require(silhouette_contour_step_px >= 1 && silhouette_contour_step_px <= 64,
+          "silhouette_contour_step_px must be in [1, 64]");
+  Require(silhouette_margin_px >= 0 && silhouette_margin_px <= 1000,
+          "silhouette_margin_px must be in [0, 1000]");
+  Require(silhouette_min_points >= 6, "silhouette_min_points must be >= 6");
+  Require(silhouette_sigma_px > 0.0, "silhouette_sigma_px must be > 0");
+  Require(silhouette_correlation_factor >= 1.0, "silhouette_correlation_factor must be >= 1");
+  Require(silhouette_huber_px > 0.0, "silhouette_huber_px must be > 0");
+  Require(silhouette_iterations >= 1 && silhouette_iterations <= 100,
+          "silhouette_iterations must be in [1, 100]");
+  Require(silhouette_min_inlier_fraction >= 0.0 && silhouette_min_inlier_fraction <= 1.0,
+          "silhouette_min_inlier_fraction must be in [0, 1]");
+  Require(silhouette_max_rms_px > 0.0, "silhouette_max_rms_px must be > 0");
 }
 
 WristGeometryEstimator::WristGeometryEstimator(const camera::RgbdFrame& bottleneck,
@@ -196,6 +254,12 @@ WristGeometryEstimator::WristGeometryEstimator(const camera::RgbdFrame& bottlene
   double sum2 = 0.0;
   for (const Eigen::Vector3d& p : p_CwB_) sum2 += (p - centroid_CwB_).squaredNorm();
   radius_m_ = std::max(options_.fine_voxel_m, std::sqrt(sum2 / static_cast<double>(p_CwB_.size())));
+  internal::SilhouetteModelOptions outline;
+  outline.contour_step_px = options_.silhouette_contour_step_px;
+  outline.min_depth_m = options_.min_depth_m;
+  outline.max_depth_m = options_.max_depth_m;
+  silhouette_ =
+      std::make_shared<const internal::SilhouetteModel>(bottleneck, bottleneck_mask, outline);
 }
 
 WristGeometryEstimate WristGeometryEstimator::Estimate(const camera::RgbdFrame& live,
@@ -263,33 +327,99 @@ WristGeometryEstimate WristGeometryEstimator::Estimate(const camera::RgbdFrame& 
       return done(WristGeometryStatus::kPoorFit, "the registration diverged");
     }
 
-    // The information matrix at the solution, in object-centred coordinates ξ' = [δu; δθ]:
-    // δu moves the object's centroid, δθ turns it about the centroid, so that a turn and a
-    // shift are told apart by the object's shape rather than by its distance from the camera.
-    const Eigen::Vector3d c_Cw = X_icp * centroid_CwB_;
+    // Object-centred coordinates ξ' = [δu; δθ]: δu moves the object's centroid, δθ turns it
+    // about the centroid, so that a turn and a shift are told apart by the object's shape rather
+    // than by its distance from the camera.
     open3d::geometry::KDTreeFlann tree(*fine);
-    Matrix6d H = Matrix6d::Zero();
-    double sum_r2 = 0.0;
-    int matched = 0;
-    std::vector<int> index(1);
-    std::vector<double> distance2(1);
-    for (const Eigen::Vector3d& p_CwB : p_CwB_) {
-      const Eigen::Vector3d p = X_icp * p_CwB;
-      if (tree.SearchHybrid(p, o.fine_correspondence_m, 1, index, distance2) < 1) continue;
-      const Eigen::Vector3d& q = fine->points_[static_cast<std::size_t>(index[0])];
-      const Eigen::Vector3d& n = fine->normals_[static_cast<std::size_t>(index[0])];
-      const double r = n.dot(p - q);
-      Vector6d J;
-      J.head<3>() = n;
-      J.tail<3>() = (p - c_Cw).cross(n);
-      H += J * J.transpose();
-      sum_r2 += r * r;
-      ++matched;
+    Pose X = X_icp;
+    Vector6d scale;
+    scale << 1.0, 1.0, 1.0, radius_m_, radius_m_, radius_m_;
+    const double geometric_variance = o.correlation_factor * o.min_sigma_m * o.min_sigma_m;
+    internal::SilhouetteNormalEquations silhouette;
+    std::string silhouette_note;
+    if (o.use_silhouette && silhouette_ &&
+        static_cast<int>(silhouette_->contour_CwB().size()) >= o.silhouette_min_points) {
+      Eigen::AlignedBox3d predicted;
+      for (const Eigen::Vector3d& p : p_CwB_coarse_) predicted.extend(X_icp * p);
+      const internal::LiveSilhouette live_silhouette = silhouette_->Observe(
+          live, ProjectedBox(live.intrinsics, predicted, o.min_depth_m, o.silhouette_margin_px),
+          o.silhouette_min_points);
+      if (live_silhouette.empty()) {
+        silhouette_note = "no object-coloured region in view";
+      } else {
+        // Gauss-Newton on both terms, from the ICP's solution: the shape holds what it
+        // observes, the outline pulls the rest.
+        for (int iteration = 0; iteration < o.silhouette_iterations; ++iteration) {
+          const Eigen::Vector3d c_Cw = X * centroid_CwB_;
+          const GeometricEquations geo =
+              Geometric(p_CwB_, *fine, tree, X, c_Cw, o.fine_correspondence_m);
+          silhouette =
+              internal::SilhouetteEquations(silhouette_->contour_CwB(), live_silhouette,
+                                            live.intrinsics, X, c_Cw, o.silhouette_huber_px);
+          if (silhouette.num_points == 0) break;
+          const double silhouette_variance =
+              o.silhouette_correlation_factor *
+              std::pow(o.silhouette_sigma_px * silhouette.metres_per_px, 2);
+          const Matrix6d information =
+              geo.H / geometric_variance + silhouette.H / silhouette_variance;
+          const Vector6d gradient = geo.g / geometric_variance + silhouette.g / silhouette_variance;
+          // Pseudo-inverse: a direction neither term observes (a cylinder's turn about its axis)
+          // takes no step.
+          const Matrix6d S_inv = scale.cwiseInverse().asDiagonal();
+          const Eigen::SelfAdjointEigenSolver<Matrix6d> eig(S_inv * information * S_inv);
+          const double floor = 1e-9 * std::max(1e-300, eig.eigenvalues().maxCoeff());
+          Vector6d step_scaled = Vector6d::Zero();
+          const Vector6d b = -(S_inv * gradient);
+          for (int k = 0; k < 6; ++k) {
+            const double lambda = eig.eigenvalues()(k);
+            if (lambda > floor) {
+              step_scaled +=
+                  eig.eigenvectors().col(k) * (eig.eigenvectors().col(k).dot(b) / lambda);
+            }
+          }
+          const Vector6d step = S_inv * step_scaled;
+          X = MovedAbout(X, step, c_Cw);
+          if (step_scaled.norm() < 1e-5) break;  // 10 µm, or 10 µm of the object's radius.
+        }
+        silhouette = internal::SilhouetteEquations(silhouette_->contour_CwB(), live_silhouette,
+                                                   live.intrinsics, X, X * centroid_CwB_,
+                                                   o.silhouette_huber_px);
+        const double inliers =
+            silhouette.num_points > 0
+                ? static_cast<double>(silhouette.num_inliers) / silhouette.num_points
+                : 0.0;
+        char note[160];
+        if (silhouette.num_points < o.silhouette_min_points ||
+            inliers < o.silhouette_min_inlier_fraction ||
+            silhouette.rms_px > o.silhouette_max_rms_px) {
+          std::snprintf(note, sizeof(note),
+                        "outline refused: %d of %d points within %.0f px, RMS %.1f px (needs "
+                        "%.0f %%, %.1f px)",
+                        silhouette.num_inliers, silhouette.num_points, 3.0 * o.silhouette_huber_px,
+                        silhouette.rms_px, 100.0 * o.silhouette_min_inlier_fraction,
+                        o.silhouette_max_rms_px);
+          silhouette_note = note;
+          silhouette = internal::SilhouetteNormalEquations();
+          X = X_icp;
+        } else {
+          std::snprintf(note, sizeof(note), "outline %d points, RMS %.1f px", silhouette.num_points,
+                        silhouette.rms_px);
+          silhouette_note = note;
+          out.silhouette_points = silhouette.num_points;
+          out.silhouette_rms_px = silhouette.rms_px;
+        }
+      }
     }
+
+    // The information matrix at the solution.
+    const Eigen::Vector3d c_Cw = X * centroid_CwB_;
+    const GeometricEquations geo = Geometric(p_CwB_, *fine, tree, X, c_Cw, o.fine_correspondence_m);
+    const int matched = geo.matched;
+    const double sum_r2 = geo.sum_r2;
     out.num_correspondences = matched;
     out.fitness = static_cast<double>(matched) / static_cast<double>(p_CwB_.size());
     out.rmse_m = matched > 0 ? std::sqrt(sum_r2 / matched) : 0.0;
-    char text[256];
+    char text[320];
     if (out.fitness < o.min_fitness || out.rmse_m > o.max_rmse_m) {
       std::snprintf(text, sizeof(text),
                     "the shape does not fit: %d of %d object points (fitness %.2f, needs %.2f) "
@@ -301,13 +431,18 @@ WristGeometryEstimate WristGeometryEstimator::Estimate(const camera::RgbdFrame& 
     const double sigma =
         std::max(o.min_sigma_m, matched > 6 ? std::sqrt(sum_r2 / (matched - 6)) : o.min_sigma_m);
     const double variance = o.correlation_factor * sigma * sigma;
+    Matrix6d information = geo.H / variance;
+    if (silhouette.num_points > 0) {
+      const double sigma_px = std::max(o.silhouette_sigma_px, silhouette.rms_px);
+      information += silhouette.H / (o.silhouette_correlation_factor *
+                                     std::pow(sigma_px * silhouette.metres_per_px, 2));
+    }
 
     // Observability on the scaled matrix (rotation × the object's radius: both in metres).
-    Vector6d scale;
-    scale << 1.0, 1.0, 1.0, radius_m_, radius_m_, radius_m_;
-    const Matrix6d H_scaled =
-        scale.cwiseInverse().asDiagonal() * H * scale.cwiseInverse().asDiagonal();
-    const Eigen::SelfAdjointEigenSolver<Matrix6d> eig(H_scaled);
+    const Matrix6d S_inv = scale.cwiseInverse().asDiagonal();
+    const Matrix6d geometric_scaled = S_inv * geo.H * S_inv;
+    const Matrix6d silhouette_scaled = S_inv * silhouette.H * S_inv;
+    const Eigen::SelfAdjointEigenSolver<Matrix6d> eig(S_inv * information * S_inv);
     Matrix6d cov_scaled = Matrix6d::Zero();
     Matrix6d observed_projector = Matrix6d::Zero();
     Eigen::Matrix<double, 6, Eigen::Dynamic> unobserved(6, 0);
@@ -315,12 +450,16 @@ WristGeometryEstimate WristGeometryEstimator::Estimate(const camera::RgbdFrame& 
     for (int k = 0; k < 6; ++k) {
       const Vector6d v = eig.eigenvectors().col(k);
       const double lambda = eig.eigenvalues()(k);
-      const double var = lambda > 0.0 ? variance / lambda : std::numeric_limits<double>::infinity();
+      const double var = lambda > 0.0 ? 1.0 / lambda : std::numeric_limits<double>::infinity();
       // Both tests: the information per point rules out the noise of the normals (on a plane,
-      // each normal's error of a few degrees gives every point a little in-plane "information");
-      // the std rules out too few points.
-      const double per_point = lambda / static_cast<double>(matched);
-      if (per_point >= o.min_information_fraction &&
+      // each normal's error of a few degrees gives every point a little in-plane "information"),
+      // from the surface or from the outline; the std rules out too few points.
+      const double per_point = v.dot(geometric_scaled * v) / static_cast<double>(matched);
+      const double per_outline_point =
+          silhouette.num_points > 0
+              ? v.dot(silhouette_scaled * v) / static_cast<double>(silhouette.num_points)
+              : 0.0;
+      if (std::max(per_point, per_outline_point) >= o.min_information_fraction &&
           var <= o.max_observed_std_m * o.max_observed_std_m) {
         cov_scaled += var * v * v.transpose();
         observed_projector += v * v.transpose();
@@ -340,10 +479,10 @@ WristGeometryEstimate WristGeometryEstimator::Estimate(const camera::RgbdFrame& 
     // ξ' = A ξ with ξ = [δt; δθ] the PoseError convention (rotation about Cw's origin): a turn
     // δθ about the origin moves the centroid by δθ × (c - t), so δu = δt + δθ × (c - t).
     Matrix6d A = Matrix6d::Identity();
-    A.topRightCorner<3, 3>() = -Skew(c_Cw - X_icp.translation());
+    A.topRightCorner<3, 3>() = -Skew(c_Cw - X.translation());
     const Matrix6d A_inv = [&] {
       Matrix6d m = Matrix6d::Identity();
-      m.topRightCorner<3, 3>() = Skew(c_Cw - X_icp.translation());
+      m.topRightCorner<3, 3>() = Skew(c_Cw - X.translation());
       return m;
     }();
     const Matrix6d cov_centred =
@@ -352,13 +491,14 @@ WristGeometryEstimate WristGeometryEstimator::Estimate(const camera::RgbdFrame& 
     out.covariance = 0.5 * (out.covariance + out.covariance.transpose());
 
     // Keep the guess along the unobserved directions: only the observed part of the correction.
-    const Vector6d correction = geometry::PoseError(X_icp, X_CwCwB_guess);
+    const Vector6d correction = geometry::PoseError(X, X_CwCwB_guess);
     const Vector6d kept = A_inv * (scale.cwiseInverse().asDiagonal() *
                                    (observed_projector * (scale.asDiagonal() * (A * correction))));
     out.X_CwCwB = Pose(geometry::ExpSO3(kept.tail<3>()) * X_CwCwB_guess.rotation(),
                        X_CwCwB_guess.translation() + kept.head<3>());
-    std::snprintf(text, sizeof(text), "fitness %.2f, RMS %.1f mm, %d of 6 directions observed",
-                  out.fitness, 1e3 * out.rmse_m, out.observed_dofs);
+    std::snprintf(text, sizeof(text), "fitness %.2f, RMS %.1f mm, %d of 6 directions observed%s%s",
+                  out.fitness, 1e3 * out.rmse_m, out.observed_dofs,
+                  silhouette_note.empty() ? "" : "; ", silhouette_note.c_str());
     return done(WristGeometryStatus::kOk, text);
   } catch (const std::exception& e) {
     return done(WristGeometryStatus::kInvalidInput, std::string("Open3D: ") + e.what());

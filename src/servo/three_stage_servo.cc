@@ -879,10 +879,20 @@ bool ThreeStageServo::CheckObjectMoved(const GlobalObservation& observation, Ste
   const std::optional<Pose> fresh = GlobalPrior(observation, record, /*allow_tentative=*/false);
   record->event = saved_event;  // A refused re-check (the arm occludes the object) is normal.
   if (!fresh) return false;
-  const bool moved =
-      geometry::TranslationDistance(*fresh, *X_RBt_prior_) > options_.object_moved_m ||
-      geometry::RotationDistance(*fresh, *X_RBt_prior_) > options_.object_moved_rad;
-  moved_votes_ = moved ? moved_votes_ + 1 : 0;
+  const auto differ = [this](const Pose& a, const Pose& b) {
+    return geometry::TranslationDistance(a, b) > options_.object_moved_m ||
+           geometry::RotationDistance(a, b) > options_.object_moved_rad;
+  };
+  if (!differ(*fresh, *X_RBt_prior_)) {
+    moved_votes_ = 0;
+    return false;
+  }
+  // The re-checks must agree with each other too: an object whose pose the global camera
+  // cannot fix (a plain pan with its handle hidden is a disc: every registration finds another
+  // yaw) otherwise "moves" at every re-check and stage 2 never finishes.
+  const bool agrees = moved_votes_ > 0 && !differ(*fresh, moved_to_);
+  moved_votes_ = agrees ? moved_votes_ + 1 : 1;
+  moved_to_ = *fresh;
   if (moved_votes_ < 2) return false;
   // Two agreeing re-checks: the object moved (Section III-C). Start over from the new prior.
   EnterStage1("the global camera saw the object move", record);

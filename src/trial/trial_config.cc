@@ -692,6 +692,16 @@ void Visit(Fields& f, perception::WristGeometryOptions& o) {
   f.Number("min_information_fraction", o.min_information_fraction, ClosedOpen(0.0, 1.0));
   f.Number("unobserved_std_m", o.unobserved_std_m, Gt(0.0), "m");
   f.Integer("min_observed_dofs", o.min_observed_dofs, Closed(1.0, 6.0), "directions");
+  f.Flag("use_silhouette", o.use_silhouette);
+  f.Integer("silhouette_contour_step_px", o.silhouette_contour_step_px, Closed(1.0, 64.0), "px");
+  f.Integer("silhouette_margin_px", o.silhouette_margin_px, Closed(0.0, 1000.0), "px");
+  f.Integer("silhouette_min_points", o.silhouette_min_points, Ge(6), "points");
+  f.Number("silhouette_sigma_px", o.silhouette_sigma_px, Gt(0.0), "px");
+  f.Number("silhouette_correlation_factor", o.silhouette_correlation_factor, Ge(1.0));
+  f.Number("silhouette_huber_px", o.silhouette_huber_px, Gt(0.0), "px");
+  f.Integer("silhouette_iterations", o.silhouette_iterations, Closed(1.0, 100.0));
+  f.Number("silhouette_min_inlier_fraction", o.silhouette_min_inlier_fraction, Closed(0.0, 1.0));
+  f.Number("silhouette_max_rms_px", o.silhouette_max_rms_px, Gt(0.0), "px");
 }
 
 void Visit(Fields& f, perception::WristPoseEstimatorOptions& o) {

@@ -96,6 +96,12 @@ struct SegmentationResult {
   /// their parents.
   std::vector<ClusterCandidate> candidates;
   int best_candidate = -1;  ///< Index into candidates, -1 if none.
+  /// No candidate passed the gates and min_score, and the best is a colour rescue (see
+  /// ClusterSegmenterOptions::color_rescue_min_similarity): a cluster outside the gates whose
+  /// colours match the demo object's. Its score is then not comparable with min_score (0 if the
+  /// size gate rejected it), min_score_margin is not applied, and `message` says why it was
+  /// taken. Registration verifies it like any candidate.
+  bool best_color_rescue = false;
   /// The plane the best candidate stands on (camera frame; unit normal towards the camera,
   /// n·p + d = 0 stored as (n, d)): the table, or the support it was split from. Zero if none.
   Eigen::Vector4d support_plane_C = Eigen::Vector4d::Zero();
@@ -235,7 +241,8 @@ struct ClusterSegmenterOptions {
   /// Gate: a cluster with any dimension more than this factor bigger or smaller than the demo
   /// object's is rejected before FPFH (a wall, an arm, a crumb).
   double max_size_ratio = 2.0;
-  /// Gate: the best cluster's score must reach this, else kNoMatchingCluster.
+  /// Gate: the best cluster's score must reach this, else kNoMatchingCluster, unless a colour
+  /// rescue exists (SegmentationResult::best_color_rescue).
   double min_score = 0.5;
   /// kAmbiguous when best - runner-up < this (0 disables the check: the caller reads the
   /// runner-up score).
@@ -251,7 +258,9 @@ struct ClusterSegmenterOptions {
   /// check it. The task object partly hidden, tilted on its support or merged with it leaves
   /// the size gate while its print still matches: on the 4dof+ / 6dof+ bench scenes where the
   /// task object was no candidate, its cluster had colour similarity 0.84-0.98 and the
-  /// distractors and supports at most 0.78 (`odil bench stage1`). 0 disables the rescue.
+  /// distractors and supports at most 0.78 (`odil bench stage1`). When no candidate passes the
+  /// gates and min_score, the most similar rescue becomes the best (best_color_rescue). 0
+  /// disables the rescue.
   double color_rescue_min_similarity = 0.8;
   int max_color_rescues = 2;
 

@@ -16,6 +16,7 @@
 //
 // Only images, masks and intrinsics go in; never simulator ground truth.
 
+#include <memory>
 #include <opencv2/core.hpp>
 #include <string>
 #include <vector>
@@ -25,6 +26,9 @@
 #include "odil/geometry/pose.h"
 
 namespace odil::perception {
+namespace internal {
+class SilhouetteModel;  // silhouette_term.h, private to the module.
+}
 
 enum class WristGeometryStatus {
   kOk,
@@ -87,6 +91,37 @@ struct WristGeometryOptions {
   /// Below this many observed directions the measurement is refused (kUnobservable).
   int min_observed_dofs = 1;
 
+  // --- Silhouette term (docs/stage2.md "Silhouette term") ---
+  /// The object's outline in the live image, found by its colours, fixes what its shape leaves
+  /// free (a flat sleeve's shift along the table and its turn). Its residual is the signed
+  /// distance (px) from each projected demo outline point to the live outline, solved jointly
+  /// with the point-to-plane residuals by Gauss-Newton from the ICP's solution; its information
+  /// adds to theirs, and a direction counts as observed if either term's per-point share
+  /// reaches min_information_fraction.
+  bool use_silhouette = true;
+  /// Every this many pixels of the demo mask's outer contour becomes an outline point.
+  int silhouette_contour_step_px = 3;
+  /// The live outline is searched in the predicted object's image box grown by this (px).
+  int silhouette_margin_px = 30;
+  /// Below this many outline points (demo or projected into the live region), or object-coloured
+  /// live pixels, the term is not used.
+  int silhouette_min_points = 30;
+  /// Floor on the outline residual's σ (px), and the factor for neighbouring outline points
+  /// sharing their error (the colour boundary moves as a whole with shading; the outline's depth
+  /// is the demo's at the mask's edge, a few mm off on a side face seen at a slant): as
+  /// correlation_factor. With these, 300 outline points weigh about a third of 2000 surface
+  /// points, so the shape keeps what it observes (its tilt) and the outline decides the rest.
+  double silhouette_sigma_px = 2.0;
+  double silhouette_correlation_factor = 10.0;
+  /// Huber width of the outline residual (px): a part of the outline hidden by the gripper or
+  /// another object pulls with a bounded force.
+  double silhouette_huber_px = 2.0;
+  int silhouette_iterations = 15;
+  /// The outline is refused (the measurement falls back to the shape alone) unless this share of
+  /// its points ends within 3 Huber widths of the live outline with at most this RMS.
+  double silhouette_min_inlier_fraction = 0.6;
+  double silhouette_max_rms_px = 3.0;
+
   /// Throws std::invalid_argument naming the bad field.
   void Validate() const;
 };
@@ -114,6 +149,9 @@ struct WristGeometryEstimate {
   /// The same as axes in Cw (unit): the translations and the rotations (about the object's
   /// centre) that the unobserved directions contain.
   std::vector<Eigen::Vector3d> unobserved_translations, unobserved_rotations;
+  /// Outline points used (0: the silhouette term was not used) and their RMS residual (px).
+  int silhouette_points = 0;
+  double silhouette_rms_px = 0.0;
   double total_ms = 0.0;
 
   bool ok() const { return status == WristGeometryStatus::kOk; }
@@ -147,6 +185,8 @@ class WristGeometryEstimator {
   std::vector<Eigen::Vector3d> p_CwB_coarse_;  ///< Coarse grid.
   Eigen::Vector3d centroid_CwB_ = Eigen::Vector3d::Zero();
   double radius_m_ = 0.0;
+  /// The outline and colours of the object (shared: the estimator is copyable and const).
+  std::shared_ptr<const internal::SilhouetteModel> silhouette_;
 };
 
 /// The guess for Estimate from a bottleneck estimate: the inverse of Eq. (3),

@@ -341,7 +341,8 @@ class ThreeStageServo final : public VisualServo {
   std::string last_geometry_;  ///< The last geometric measurement's, "" if none was made.
   double last_step_t_s_ = -1.0;
   double last_global_check_t_s_ = -1e9;
-  int moved_votes_ = 0;
+  int moved_votes_ = 0;      ///< Consecutive re-checks away from the prior and agreeing.
+  geometry::Pose moved_to_;  ///< The last of them.
   /// Last, so that it is destroyed first: it waits for a running job that uses segmenter_ and
   /// registration_.
   std::unique_ptr<GlobalWorker> global_worker_;

@@ -128,6 +128,37 @@ TEST_F(ClusterSegmenterTest, ColourRescueCarriesAMatchingClusterOutsideTheSizeGa
   EXPECT_TRUE(without.alternatives.empty());
 }
 
+// With no gated candidate reaching min_score (a plain object: its look-alike has another
+// colour), a cluster of the demo object's colours that the size gate refused for being too
+// small (the object half hidden) becomes the best, flagged, for registration to verify. One
+// that is too big does not (what hides an object makes it smaller):
+// OnlyOtherObjectsIsNoMatchingCluster.
+TEST_F(ClusterSegmenterTest, ColourRescueIsTheBestWhenNothingPassesAndItIsNotTooBig) {
+  SynthScene live = BaseScene();
+  const Eigen::Vector3d half_hidden(kTaskHalf.x() * 0.3, kTaskHalf.y(), kTaskHalf.z());
+  live.boxes = {ColoredBox(kOtherColor, kTaskHalf, 0.1, 0.12, 0.3),  // right size, other colour
+                ColoredBox(kTaskColor, half_hidden, -0.12, -0.15, 0.5)};
+  cv::Mat labels;
+  const camera::RgbdFrame frame = Render(live, &labels, 4);
+  ClusterSegmenter seg(demo_frame_, demo_mask_);
+  const SegmentationResult r = seg.Segment(frame);
+  ASSERT_TRUE(r.ok()) << r.message;
+  EXPECT_TRUE(r.best_color_rescue);
+  ASSERT_GE(r.best_candidate, 0);
+  const ClusterCandidate& c = r.candidates[static_cast<std::size_t>(r.best_candidate)];
+  EXPECT_EQ(c.rejected_by, "size");
+  EXPECT_GT(IoU(r.mask, LabelMask(labels, 1)), kMinIoU);
+  EXPECT_NE(r.message.find("taken for its colour"), std::string::npos) << r.message;
+  EXPECT_NE(r.message.find("min_score"), std::string::npos) << r.message;
+
+  ClusterSegmenterOptions no_rescue;
+  no_rescue.color_rescue_min_similarity = 0.0;
+  const SegmentationResult without =
+      ClusterSegmenter(demo_frame_, demo_mask_, no_rescue).Segment(frame);
+  EXPECT_EQ(without.status, SegmentationStatus::kNoMatchingCluster) << without.message;
+  EXPECT_FALSE(without.best_color_rescue);
+}
+
 TEST_F(ClusterSegmenterTest, AmbiguousWhenTwoCopiesAreVisible) {
   SynthScene live = BaseScene();
   live.boxes = {ColoredBox(kTaskColor, kTaskHalf, 0.1, 0.12, 0.3),
@@ -200,6 +231,7 @@ TEST_F(ClusterSegmenterTest, OnlyOtherObjectsIsNoMatchingCluster) {
   EXPECT_TRUE(r.mask.empty());
   ASSERT_EQ(r.candidates.size(), 2u);
   EXPECT_EQ(r.candidates[0].rejected_by, "size");  // The big one is the larger cluster.
+  EXPECT_FALSE(r.best_color_rescue);  // Coloured like the task object, but too big for it.
 }
 
 TEST_F(ClusterSegmenterTest, BadFramesAreInvalidInput) {

@@ -107,12 +107,15 @@ TEST(WristGeometryEstimator, FlatPatchObservesThreeDirectionsAndKeepsTheGuessInP
 TEST(WristGeometryEstimator, ABarSeenFromAboveLeavesItsLengthUnobserved) {
   // A 2.6 x 11 x 3 cm bar (the sharpener's size) from 20 cm straight above: its side faces are
   // hidden, and the ends' depth edges give nearest-neighbour ICP no pull along the bar. That
-  // direction is reported, and held at the guess; the others are measured.
+  // direction is reported, and held at the guess; the others are measured. (The shape alone:
+  // the outline fixes the length, ABarsOutlineFixesItsLength.)
   SynthBox bar = PlainBox();
   bar.half = Eigen::Vector3d(0.013, 0.055, 0.015);
   const Pose X_WC = LookAt(Eigen::Vector3d(0.03, 0.0, 0.2), Eigen::Vector3d::Zero());
   const test::View bottleneck = test::RenderView({bar}, 0, 1, X_WC);
-  const WristGeometryEstimator estimator(bottleneck.frame, bottleneck.mask);
+  WristGeometryOptions shape_only;
+  shape_only.use_silhouette = false;
+  const WristGeometryEstimator estimator(bottleneck.frame, bottleneck.mask, shape_only);
   const Eigen::Vector3d c = bottleneck.X_CO.translation();
   const Eigen::Vector3d along_C =
       (X_WC.rotation().inverse() * (bar.X_WB.rotation() * Eigen::Vector3d::UnitY())).normalized();
@@ -130,6 +133,46 @@ TEST(WristGeometryEstimator, ABarSeenFromAboveLeavesItsLengthUnobserved) {
     const Eigen::Vector3d error = e.X_CwCwB * c - c;  // The truth is the identity.
     EXPECT_NEAR(error.dot(along_C), offset_C.dot(along_C), 0.0005) << "held at the guess";
     EXPECT_LT((error - error.dot(along_C) * along_C).norm(), 0.001) << "the rest is measured";
+  }
+}
+
+// The same bar with the silhouette term: its outline against the table ends the bar, so the
+// length is observed and measured, from a guess 4-5 mm off along it, to within 1 mm (the
+// outline's pixels are ~0.3 mm at 20 cm). A flat sleeve on the table (uncover_scissor with plain
+// objects) is this case.
+TEST(WristGeometryEstimator, ABarsOutlineFixesItsLength) {
+  SynthBox bar = PlainBox();
+  bar.half = Eigen::Vector3d(0.013, 0.055, 0.015);
+  const Pose X_WC = LookAt(Eigen::Vector3d(0.03, 0.0, 0.2), Eigen::Vector3d::Zero());
+  const test::View bottleneck = test::RenderView({bar}, 0, 1, X_WC);
+  const WristGeometryEstimator estimator(bottleneck.frame, bottleneck.mask);
+  const Eigen::Vector3d c = bottleneck.X_CO.translation();
+  const Eigen::Vector3d along_C =
+      (X_WC.rotation().inverse() * (bar.X_WB.rotation() * Eigen::Vector3d::UnitY())).normalized();
+  for (std::uint64_t seed = 2; seed < 6; ++seed) {
+    SCOPED_TRACE(seed);
+    // The camera moved 6 mm along the bar and turned 2° about its axis; the guess is the
+    // bottleneck pose plus the bar test's offsets.
+    const Pose X_WCw = Moved(X_WC, 0.006 * along_C, Eigen::Vector3d(0.0, 0.0, 0.035));
+    const test::View live = test::RenderView({bar}, 0, seed, X_WCw);
+    const Pose truth = X_WCw.inverse() * X_WC;
+    const Eigen::Vector3d offset_C =
+        0.004 * along_C + Eigen::Vector3d(0.002 * std::sin(seed), 0.002 * std::cos(seed), 0.002);
+    const Pose guess(Eigen::Quaterniond::Identity(), offset_C);
+    const WristGeometryEstimate e = estimator.Estimate(live.frame, guess);
+    ASSERT_TRUE(e.ok()) << e.message;
+    const Eigen::Vector3d rot_err = geometry::PoseError(e.X_CwCwB, truth).tail<3>();
+    std::printf("  %s; rot err %.3f %.3f %.3f deg\n", e.message.c_str(), Degrees(rot_err.x()),
+                Degrees(rot_err.y()), Degrees(rot_err.z()));
+    EXPECT_EQ(e.observed_dofs, 6) << e.unobserved;
+    EXPECT_GT(e.silhouette_points, 50);
+    EXPECT_LT(e.silhouette_rms_px, 1.5);
+    EXPECT_LT((e.X_CwCwB * c - truth * c).norm(), 0.001);
+    EXPECT_LT(Degrees(geometry::RotationDistance(e.X_CwCwB, truth)), 0.5);
+    // The guess was off along the bar by more than the tolerance: the outline did the work.
+    EXPECT_GT(std::abs((guess * c - truth * c).dot(along_C)), 0.003);
+    // ... and says so in the covariance: the length's σ is millimetric, not unobserved_std_m.
+    EXPECT_LT(std::sqrt(along_C.dot(e.covariance.topLeftCorner<3, 3>() * along_C)), 0.01);
   }
 }
 
