@@ -213,6 +213,8 @@ void WristGeometryOptions::Validate() const {
   Require(max_observed_std_m > 0.0 && unobserved_std_m > max_observed_std_m,
           "need 0 < max_observed_std_m < unobserved_std_m");
   Require(min_observed_dofs >= 1 && min_observed_dofs <= 6, "min_observed_dofs must be in [1, 6]");
+  Require(max_correction_m > 0.0 && max_correction_rad > 0.0,
+          "max_correction_m and max_correction_rad must be > 0");
   Require(silhouette_contour_step_px >= 1 && silhouette_contour_step_px <= 64,
           "silhouette_contour_step_px must be in [1, 64]");
   Require(silhouette_margin_px >= 0 && silhouette_margin_px <= 1000,
@@ -494,6 +496,19 @@ WristGeometryEstimate WristGeometryEstimator::Estimate(const camera::RgbdFrame& 
     const Vector6d correction = geometry::PoseError(X, X_CwCwB_guess);
     const Vector6d kept = A_inv * (scale.cwiseInverse().asDiagonal() *
                                    (observed_projector * (scale.asDiagonal() * (A * correction))));
+    // ICP is local: a solution far from the guess is another fit (a box turned onto another
+    // face, a mug's handle on the other side), not a refinement of it.
+    const Vector6d kept_centred = A * kept;
+    if (kept_centred.head<3>().norm() > o.max_correction_m ||
+        kept_centred.tail<3>().norm() > o.max_correction_rad) {
+      std::snprintf(text, sizeof(text),
+                    "the fit moved the object %.0f mm and %.1f deg from the guess (limits %.0f mm, "
+                    "%.1f deg): another fit, not a refinement of the guess",
+                    1e3 * kept_centred.head<3>().norm(),
+                    kept_centred.tail<3>().norm() * 180.0 / M_PI, 1e3 * o.max_correction_m,
+                    o.max_correction_rad * 180.0 / M_PI);
+      return done(WristGeometryStatus::kPoorFit, text);
+    }
     out.X_CwCwB = Pose(geometry::ExpSO3(kept.tail<3>()) * X_CwCwB_guess.rotation(),
                        X_CwCwB_guess.translation() + kept.head<3>());
     std::snprintf(text, sizeof(text), "fitness %.2f, RMS %.1f mm, %d of 6 directions observed%s%s",

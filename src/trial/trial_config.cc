@@ -691,6 +691,8 @@ void Visit(Fields& f, perception::WristGeometryOptions& o) {
   f.Number("max_observed_std_m", o.max_observed_std_m, Gt(0.0), "m");
   f.Number("min_information_fraction", o.min_information_fraction, ClosedOpen(0.0, 1.0));
   f.Number("unobserved_std_m", o.unobserved_std_m, Gt(0.0), "m");
+  f.Number("max_correction_m", o.max_correction_m, Gt(0.0), "m");
+  f.Number("max_correction_rad", o.max_correction_rad, Gt(0.0), "rad");
   f.Integer("min_observed_dofs", o.min_observed_dofs, Closed(1.0, 6.0), "directions");
   f.Flag("use_silhouette", o.use_silhouette);
   f.Integer("silhouette_contour_step_px", o.silhouette_contour_step_px, Closed(1.0, 64.0), "px");

@@ -6,10 +6,10 @@ source "$(dirname "$0")/lib.bash"
 # repository, as the unit tests look for them; otherwise the table must say why they are missing.
 MODELS="$(cd "$(dirname "$0")/../.." && pwd)/../shared/models"
 LEARNED=()
-ROWS=6
+ROWS=7
 if [ -f "$MODELS/xfeat_backbone_640x640.onnx" ] && [ -f "$MODELS/lighterglue_L3.onnx" ]; then
   LEARNED=(--weights-dir "$MODELS")
-  ROWS=10
+  ROWS=11
 else
   echo "bench_matchers: $MODELS has no XFeat / LighterGlue weights; learned rows not checked"
 fi
@@ -26,7 +26,7 @@ grep -Eq '^\[bench matchers\] [0-9]+/[0-9]+ images, elapsed [0-9].*, ETA ' "$WOR
 last=$(grep -Eo '^\[bench matchers\] [0-9]+/[0-9]+ images' "$WORK/progress.txt" | tail -1 | grep -Eo '[0-9]+/[0-9]+')
 [ "${last%/*}" = "${last#*/}" ] || fail "the last progress line is not complete: $last"
 ROW_NAMES=("SIFT+MNN/ratio" "ORB+MNN/ratio" "AKAZE+MNN/ratio")
-if [ "$ROWS" = 10 ]; then
+if [ "$ROWS" = 11 ]; then
   ROW_NAMES+=("XFeat+MNN" "XFeat+LighterGlue")
   grep -q -- "--weights-dir" "$WORK/log.txt" || fail "--weights-dir missing from the command"
 else
@@ -71,13 +71,18 @@ for row in timing['rows']:
     by_detector.setdefault(row['method'].split('+')[0], set()).add(row['features'])
 for detector, values in by_detector.items():
     assert len(values) == 1, (detector, values)
-if rows == 10:
+if rows == 11:
     t = {(r['method'], r['RANSAC+weights']): r for r in timing['rows']}
     for ransac in ('yes', 'no (paper)'):
         glue, mnn = t[('XFeat+LighterGlue', ransac)], t[('XFeat+MNN', ransac)]
         # A transformer over hundreds of keypoints costs far more than a dot-product MNN.
         assert glue['matching'] > 5 * mnn['matching'], (glue, mnn)
         assert glue['features'] > 0, glue
+# The wrist geometric measurement's row (issue 21): refines a guess 1 cm / 3 deg off, so at the
+# bottleneck its mean error is below the guess's.
+shape = [r for r in acc['rows'] if r['method'].startswith('Shape+outline')]
+assert len(shape) == 1 and shape[0]['RANSAC+weights'] == 'n/a', shape
+assert shape[0]['fail'] < 100 and shape[0]['t SSE'] < 1.0, shape[0]
 assert len(seg['rows']) == 3
 for row in seg['rows']:
     assert row['trials'] >= 1 and 0 <= row['IoU mean'] <= 1 and 0 <= row['ok'] <= 100, row

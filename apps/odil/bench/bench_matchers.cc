@@ -32,11 +32,13 @@
 #include "commands.h"
 #include "odil/config/output_dir.h"
 #include "odil/geometry/check.h"
+#include "odil/geometry/so3.h"
 #include "odil/kinematics/arm_model.h"
 #include "odil/kinematics/ik.h"
 #include "odil/perception/features.h"
 #include "odil/perception/matcher.h"
 #include "odil/perception/segmenter.h"
+#include "odil/perception/wrist_geometry_estimator.h"
 #include "odil/perception/wrist_pose_estimator.h"
 #include "odil/perception/xfeat_pipeline.h"
 #include "odil/robot/description.h"
@@ -66,11 +68,13 @@ struct BenchMatchersArgs {
   std::string config;       // Empty: the defaults.
   bool quiet = false;
   bool verbose = false;
+  bool plain = false;  // --plain: world.plain_task_objects for every scene.
   // From --config (or the defaults): each row's stage-two options start from servo.wrist, the
   // rendered worlds use the world section, the segmentation table servo.segmenter.
   perception::WristPoseEstimatorOptions wrist;
   sim::WorldOptions world;
   perception::ClusterSegmenterOptions segmenter;
+  perception::WristGeometryOptions geometry;  // servo.geometry: the geometric row.
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -217,10 +221,13 @@ class SharingExtractor final : public perception::FeatureExtractor {
 };
 
 struct MethodSpec {
-  std::string detector;  // FeatureOptions::type.
+  std::string detector;  // FeatureOptions::type ("" for the geometric row).
   std::string matcher;   // MatcherOptions::type.
   std::string label;     // Table row.
   bool ransac_and_weights = false;
+  /// The wrist geometric measurement (WristGeometryEstimator: the shape by point-to-plane ICP
+  /// and the outline), started from the truth moved by a stage-1 prior's error (GeometryGuess).
+  bool geometry = false;
 };
 
 // The classical rows, then (with weights) the learned ones. The rows of one detector share its
@@ -240,10 +247,25 @@ std::vector<MethodSpec> Methods(bool learned) {
   }
   std::vector<MethodSpec> m;
   for (const Pipeline& p : pipelines) {
-    m.push_back({p.detector, p.matcher, p.label, false});  // The paper's protocol.
-    m.push_back({p.detector, p.matcher, p.label, true});
+    m.push_back({p.detector, p.matcher, p.label, false, false});  // The paper's protocol.
+    m.push_back({p.detector, p.matcher, p.label, true, false});
   }
+  m.push_back({"", "", "Shape+outline (guess 1 cm, 3 deg off)", false, true});
   return m;
+}
+
+// The geometric row's guess: the true δ moved by 1 cm along a random direction and turned by 3°
+// about a random axis, the size of a stage-1 prior's error (docs/stage1.md). ICP is local: it
+// refines a guess, it does not find the object; the servo gives it the UKF's estimate or the
+// prior. Seeded per image, so every run draws the same guesses.
+Pose GeometryGuess(const Pose& X_CwCwB_true, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  const Eigen::Vector3d shift(normal(rng), normal(rng), normal(rng));
+  const Eigen::Vector3d axis(normal(rng), normal(rng), normal(rng));
+  constexpr double kShiftM = 0.01, kTurnRad = 3.0 * kDegToRad;
+  return Pose(geometry::ExpSO3(kTurnRad * axis.normalized()) * X_CwCwB_true.rotation(),
+              X_CwCwB_true.translation() + kShiftM * shift.normalized());
 }
 
 perception::WristPoseEstimatorOptions EstimatorOptions(const MethodSpec& m,
@@ -427,6 +449,8 @@ void Run(BenchMatchersArgs args) {
   args.wrist = effective.servo.wrist;
   args.world = effective.world;
   args.segmenter = effective.servo.segmenter;
+  args.geometry = effective.servo.geometry;
+  if (args.plain) args.world.plain_task_objects = true;
   const int num_objects = args.objects > 0 ? args.objects : (args.quick ? 2 : 12);
   const int num_images = args.images > 0 ? args.images : (args.quick ? 3 : 10);
   const int seg_trials =
@@ -439,6 +463,7 @@ void Run(BenchMatchersArgs args) {
 
   std::vector<std::string> argv = {"odil", "bench", "matchers"};
   if (args.quick) argv.push_back("--quick");
+  if (args.plain) argv.push_back("--plain");
   argv.insert(argv.end(), {"--objects", std::to_string(num_objects), "--images",
                            std::to_string(num_images), "--segmentation-trials",
                            std::to_string(seg_trials), "--seed", std::to_string(args.seed)});
@@ -455,6 +480,10 @@ void Run(BenchMatchersArgs args) {
   // Load the learned models once before any rendering: a missing or wrong file is a one-line
   // error naming --weights-dir and the file, not a failure minutes into the run.
   for (const MethodSpec& m : methods) {
+    if (m.geometry) {
+      args.geometry.Validate();  // Read from --config: a bad value is the user's.
+      continue;
+    }
     if (m.detector != "xfeat") continue;
     try {
       const perception::WristPoseEstimatorOptions o = EstimatorOptions(m, args);
@@ -572,7 +601,14 @@ void Run(BenchMatchersArgs args) {
     std::optional<OpenCvThreads> one_thread(std::in_place, 1);
     std::map<std::string, std::shared_ptr<SharedFeatures>> shared;
     std::vector<std::unique_ptr<perception::WristPoseEstimator>> estimators;
+    std::unique_ptr<perception::WristGeometryEstimator> geometric;
     for (const MethodSpec& m : methods) {
+      if (m.geometry) {
+        estimators.push_back(nullptr);
+        geometric = std::make_unique<perception::WristGeometryEstimator>(
+            bottleneck.frame, bottleneck.task_mask, args.geometry);
+        continue;
+      }
       auto& cache = shared[m.detector];
       if (!cache) cache = std::make_shared<SharedFeatures>();
       ++cache->generation;
@@ -609,6 +645,21 @@ void Run(BenchMatchersArgs args) {
         // The timing of the row that extracted each detector's features for this image.
         std::map<std::string, perception::WristEstimateTiming> first_of_detector;
         for (std::size_t m = 0; m < methods.size(); ++m) {
+          if (methods[m].geometry) {
+            const std::uint64_t seed =
+                (args.seed * 1000003 + static_cast<std::uint64_t>(obj)) * 1009 + v * 101 +
+                static_cast<std::uint64_t>(k);
+            const Pose guess = GeometryGuess(X_CwCwB_true, seed);
+            const perception::WristGeometryEstimate e = geometric->Estimate(live.frame, guess);
+            Sample s;
+            s.ok = e.ok();
+            // A refused measurement leaves the filter at its guess: that is its error.
+            s.error = ComputeRelativePoseError(e.ok() ? e.X_CwCwB : guess, X_CwCwB_true);
+            s.timing.total_ms = e.total_ms;
+            s.timing.total_cpu_ms = e.total_ms;  // One library thread (random_seed.h).
+            grid[m][obj][v].push_back(s);
+            continue;
+          }
           const perception::WristEstimate e = estimators[m]->Estimate(live.frame);
           Sample s;
           s.ok = e.ok();
@@ -763,7 +814,9 @@ void Run(BenchMatchersArgs args) {
   nlohmann::json rows_json = nlohmann::json::array();
   for (std::size_t m = 0; m < methods.size(); ++m) {
     const MethodSummary s = Summarise(grid[m], viewpoints);
-    const std::string ransac = methods[m].ransac_and_weights ? "yes" : "no (paper)";
+    const std::string ransac = methods[m].geometry             ? "n/a"
+                               : methods[m].ransac_and_weights ? "yes"
+                                                               : "no (paper)";
     accuracy.AddRow({methods[m].label, ransac, s.estimates, s.fail_percent, s.t_cv, s.t_me, s.t_cre,
                      s.t_cre_std, s.t_sse, s.t_sse_std, s.r_cv, s.r_me, s.r_cre, s.r_cre_std,
                      s.r_sse, s.r_sse_std, 1e3 / s.total_ms});
@@ -796,6 +849,14 @@ void Run(BenchMatchersArgs args) {
       "A failed estimate counts as the identity (no motion: its error is the whole "
       "displacement, 0 at the bottleneck) in every mean and std, and in 'fail'. FPS: 1000 / mean "
       "wall ms per estimate on this machine (see the timing table).");
+  accuracy.AddNote(
+      "Shape+outline: the wrist geometric measurement (servo.geometry: point-to-plane ICP of the "
+      "bottleneck object's depth and its outline by colour, docs/stage2.md), started from the "
+      "true dT moved by 1 cm and turned by 3 deg (a stage-1 prior's error; ICP refines a guess, "
+      "it does not find the object). A refused measurement counts as that guess (the filter "
+      "keeps its estimate), not the identity. Its timing is wall time on one thread." +
+      std::string(args.plain ? " Objects plain (--plain): one colour, no print."
+                             : " Objects printed (--plain draws them in one colour)."));
   timing.AddNote(
       "Thread CPU time with one OpenCV thread (cv::setNumThreads(1)), features on the whole "
       "848x480 frame, at most 500 features; SIFT/ORB/AKAZE at downscale 0.5 with brute-force "
@@ -965,6 +1026,9 @@ void RegisterBenchMatchers(CLI::App& bench) {
           "OUT/config.yaml");
   cmd->add_flag("--quiet", args->quiet, "No progress lines (the tables are still printed)");
   cmd->add_flag("--verbose", args->verbose, "Also a line per object's segmentation trials");
+  cmd->add_flag("--plain", args->plain,
+                "The benchmark objects and their other-print look-alikes in one colour, no print "
+                "(world.plain_task_objects, issue 21)");
   cmd->callback([args] { Run(*args); });
 }
 

@@ -88,6 +88,13 @@ struct WristGeometryOptions {
   /// global prior's 2 cm, i.e. no information, but not so large that the normals' noise, which
   /// tilts an unobserved eigenvector by ~0.5 %, leaks centimetres into the observed ones.
   double unobserved_std_m = 0.1;
+  /// Refused (kPoorFit) when the observed part of the correction moves the object's centre by
+  /// more than this, or turns it by more: ICP refines a guess whose error is a stage-1 prior's
+  /// (1-2 cm, a few degrees); farther away it found another fit. Measured with `odil bench
+  /// matchers --plain` (docs/stage2.md): without the limit, views 15 cm or 30-75° from the
+  /// bottleneck gave accepted fits 5-14 cm and 30-87° off from guesses 1 cm / 3° off.
+  double max_correction_m = 0.03;
+  double max_correction_rad = 0.2;
   /// Below this many observed directions the measurement is refused (kUnobservable).
   int min_observed_dofs = 1;
 

@@ -41,16 +41,31 @@ Pose Moved(const Pose& X_WC, const Eigen::Vector3d& t_C, const Eigen::Vector3d& 
 
 double Degrees(double rad) { return rad * 180.0 / M_PI; }
 
-TEST(WristGeometryEstimator, ShapeAloneRecoversTheCameraMotion) {
+// The plain box seen from the bottleneck and after a camera motion of 1.8 cm / 4.3°, the true
+// δ = X_CwCwB, and a guess off by 8 mm / 2.5°, the size of a stage-1 prior's error.
+struct MovedBox {
+  test::View bottleneck, live;
+  Pose truth, guess;
+};
+MovedBox MovedBoxScene() {
   const SynthBox box = PlainBox();
-  const test::View bottleneck = test::RenderView({box}, 0, 1, BottleneckCamera());
+  MovedBox m;
+  m.bottleneck = test::RenderView({box}, 0, 1, BottleneckCamera());
   const Pose X_WCw = Moved(BottleneckCamera(), Eigen::Vector3d(0.012, -0.008, 0.01),
                            Eigen::Vector3d(0.03, -0.04, 0.06));
-  const test::View live = test::RenderView({box}, 0, 2, X_WCw);
-  // The true δ = X_CwCwB, and a guess off by 8 mm / 2.5°, the size of a stage-1 prior's error.
-  const Pose truth = X_WCw.inverse() * BottleneckCamera();
-  const Pose guess(geometry::ExpSO3(Eigen::Vector3d(0.0, 0.03, -0.03)) * truth.rotation(),
-                   truth.translation() + Eigen::Vector3d(0.006, -0.004, 0.003));
+  m.live = test::RenderView({box}, 0, 2, X_WCw);
+  m.truth = X_WCw.inverse() * BottleneckCamera();
+  m.guess = Pose(geometry::ExpSO3(Eigen::Vector3d(0.0, 0.03, -0.03)) * m.truth.rotation(),
+                 m.truth.translation() + Eigen::Vector3d(0.006, -0.004, 0.003));
+  return m;
+}
+
+TEST(WristGeometryEstimator, ShapeAloneRecoversTheCameraMotion) {
+  const MovedBox scene = MovedBoxScene();
+  const test::View& bottleneck = scene.bottleneck;
+  const test::View& live = scene.live;
+  const Pose& truth = scene.truth;
+  const Pose& guess = scene.guess;
   const WristGeometryEstimator estimator(bottleneck.frame, bottleneck.mask);
   const WristGeometryEstimate e = estimator.Estimate(live.frame, guess);
   ASSERT_TRUE(e.ok()) << e.message;
@@ -174,6 +189,25 @@ TEST(WristGeometryEstimator, ABarsOutlineFixesItsLength) {
     // ... and says so in the covariance: the length's σ is millimetric, not unobserved_std_m.
     EXPECT_LT(std::sqrt(along_C.dot(e.covariance.topLeftCorner<3, 3>() * along_C)), 0.01);
   }
+}
+
+// A correction larger than max_correction_m is another fit, not a refinement: refused. The same
+// scene as ShapeAloneRecoversTheCameraMotion, whose guess is 7.8 mm off at the object: accepted
+// with the default 3 cm, refused with a 5 mm limit.
+TEST(WristGeometryEstimator, AFitFarFromTheGuessIsRefused) {
+  const MovedBox scene = MovedBoxScene();
+  const test::View& bottleneck = scene.bottleneck;
+  const test::View& live = scene.live;
+  const Pose& guess = scene.guess;
+  EXPECT_TRUE(
+      WristGeometryEstimator(bottleneck.frame, bottleneck.mask).Estimate(live.frame, guess).ok());
+  WristGeometryOptions strict;
+  strict.max_correction_m = 0.005;
+  const WristGeometryEstimate e =
+      WristGeometryEstimator(bottleneck.frame, bottleneck.mask, strict).Estimate(live.frame, guess);
+  EXPECT_EQ(e.status, WristGeometryStatus::kPoorFit) << e.message;
+  EXPECT_NE(e.message.find("from the guess"), std::string::npos) << e.message;
+  EXPECT_TRUE(e.X_CwCwB.translation().isZero()) << "no made-up pose";
 }
 
 TEST(WristGeometryEstimator, BadInputGivesStatuses) {
