@@ -510,9 +510,11 @@ Demonstration LoadDemonstration(const fs::path& dir) {
     case config::PathKind::kUnreadable:
       throw ConfigError(config::ShownText(dir.string()) + ": cannot be inspected: " + status.error);
     case config::PathKind::kRegularFile:
-    case config::PathKind::kOther:
       throw ConfigError(dir.string() + ": is a file, not a demo folder (a demo is a folder " +
                         "holding demo.yaml)");
+    case config::PathKind::kOther:
+      throw ConfigError(dir.string() + ": is a device, FIFO or socket, not a demo folder (a " +
+                        "demo is a folder holding demo.yaml)");
     case config::PathKind::kDirectory:
       break;
   }

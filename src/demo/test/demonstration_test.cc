@@ -1,6 +1,7 @@
 #include "odil/demo/demonstration.h"
 
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -413,6 +414,8 @@ TEST_F(DemonstrationTest, MissingFolder) {
 TEST_F(DemonstrationTest, WhatIsAtTheDemoPathIsNamed) {
   WriteText(root_ / "a_file", "x");
   ExpectLoadError(root_ / "a_file", {"a_file", "is a file, not a demo folder"});
+  ASSERT_EQ(::mkfifo((root_ / "a_fifo").c_str(), 0600), 0);
+  ExpectLoadError(root_ / "a_fifo", {"a_fifo", "is a device, FIFO or socket, not a demo folder"});
   fs::create_symlink(root_ / "loop_b", root_ / "loop_a");
   fs::create_symlink(root_ / "loop_a", root_ / "loop_b");
   ExpectLoadError(root_ / "loop_a", {"loop_a", "cannot be inspected"});
