@@ -340,9 +340,13 @@ void RunRun(const RunArgs& args) {
     std::printf("  recording: %s/recording (odil playback --recording %s/recording)\n",
                 args.out.c_str(), args.out.c_str());
   }
-  std::printf("  servo %s in %.1f s, final error %.2f mm / %.3f deg (true, evaluator)\n",
-              result.servo.converged ? "converged" : "did not converge", result.servo.duration_s,
-              1e3 * result.servo_error_m, result.servo_error_rad * 180.0 / M_PI);
+  if (!result.servo.converged && result.servo.duration_s <= 0.0) {
+    std::printf("  servo did not run\n");  // Set-up failed, or the method could not start.
+  } else {
+    std::printf("  servo %s in %.1f s, final error %.2f mm / %.3f deg (true, evaluator)\n",
+                result.servo.converged ? "converged" : "did not converge", result.servo.duration_s,
+                1e3 * result.servo_error_m, result.servo_error_rad * 180.0 / M_PI);
+  }
   if (result.interrupted) throw std::runtime_error("interrupted");
 }
 

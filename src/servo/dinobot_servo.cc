@@ -192,7 +192,9 @@ DinoBotServo::DinoBotServo(BottleneckViews views, const kinematics::ArmModel& se
   }
   if (static_cast<int>(rows.size()) < options_.min_correspondences) {
     throw std::invalid_argument("DinoBotServo: only " + std::to_string(rows.size()) +
-                                " bottleneck grid cells inside the wrist mask have valid depth");
+                                " bottleneck grid cells inside the wrist mask have valid depth " +
+                                "(needs min_correspondences " +
+                                std::to_string(options_.min_correspondences) + ")");
   }
   bottleneck_descriptors_.create(static_cast<int>(rows.size()), dense.descriptors.cols, CV_32F);
   for (std::size_t k = 0; k < rows.size(); ++k) {

@@ -199,7 +199,8 @@ RoboTapServo::RoboTapServo(BottleneckViews views, const kinematics::ArmModel& se
   if (static_cast<int>(bottleneck_features_.size()) < options_.min_points) {
     throw std::invalid_argument("RoboTapServo: only " +
                                 std::to_string(bottleneck_features_.size()) +
-                                " bottleneck features inside the wrist mask");
+                                " bottleneck features inside the wrist mask (needs min_points " +
+                                std::to_string(options_.min_points) + ")");
   }
   bottleneck_depth_m_.assign(bottleneck_features_.size(), 0.0);
   for (std::size_t i = 0; i < bottleneck_features_.size(); ++i) {

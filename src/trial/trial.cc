@@ -378,7 +378,19 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
   // --- Servo (controller side: interfaces and the demo only) ------------------------------
   const kinematics::ArmModel model =
       kinematics::ArmModel::FromDescription(world->robot_description(), arm);
-  std::unique_ptr<servo::VisualServo> servo = MakeServo(ViewsFromDemo(demo), model, options);
+  std::unique_ptr<servo::VisualServo> servo;
+  try {
+    servo = MakeServo(ViewsFromDemo(demo), model, options);
+  } catch (const std::invalid_argument& e) {
+    // The options and the demo files were checked when they were read: what is left is a method
+    // that cannot use this demo (a baseline finding too few features on a plain object), a
+    // failure of the method, not of the program.
+    result.failure_stage = "servo";
+    result.failure_reason = std::string("the method cannot start from this demo: ") + e.what();
+    say("servo: " + result.failure_reason);
+    result.wall_s = SecondsSince(wall_start);
+    return result;
+  }
   if (interrupted_in_setup()) return result;
   sim::SimRobot robot(world.get());
   sim::SimCamera global(world.get(), kGlobalCamera);
