@@ -578,6 +578,11 @@ SegmentationResult ClusterSegmenter::Segment(const camera::RgbdFrame& live) {
   const double log_split_ratio = std::log(o.split_min_size_ratio);
   const double weight_sum = o.weight_color + o.weight_size + o.weight_shape;
   const double dims_demo[3] = {demo_.height_m, demo_.major_extent_m, demo_.minor_extent_m};
+  // log(live / demo) of dimension k of [height, major, minor] (the size gate's and score's).
+  const auto log_size_ratio = [&dims_demo](const ClusterCandidate& c, int k) {
+    const double dims_live[3] = {c.height_m, c.major_extent_m, c.minor_extent_m};
+    return std::log(std::max(dims_live[k], 1e-4) / std::max(dims_demo[k], 1e-4));
+  };
   // Every candidate's cloud and the plane it stands on (for its size and its mask).
   std::vector<camera::PointCloud> cluster_clouds;
   std::vector<Plane> cluster_planes;
@@ -593,12 +598,11 @@ SegmentationResult ClusterSegmenter::Segment(const camera::RgbdFrame& live) {
     c.major_extent_m = sig.major_extent_m;
     c.minor_extent_m = sig.minor_extent_m;
     // log ratios of [height, major, minor]; a degenerate dimension counts as a gate failure.
-    const double dims_live[3] = {sig.height_m, sig.major_extent_m, sig.minor_extent_m};
     double sum_sq = 0.0;
     bool size_ok = true;
     if (larger != nullptr) *larger = false;
     for (int k = 0; k < 3; ++k) {
-      const double lr = std::log(std::max(dims_live[k], 1e-4) / std::max(dims_demo[k], 1e-4));
+      const double lr = log_size_ratio(c, k);
       size_ok = size_ok && std::abs(lr) <= log_max_ratio;
       if (larger != nullptr && lr > log_split_ratio) *larger = true;
       sum_sq += lr * lr;
@@ -715,10 +719,8 @@ SegmentationResult ClusterSegmenter::Segment(const camera::RgbdFrame& live) {
     // object in view of the camera is "not found" (hang_pan 4dof+ with plain task objects,
     // seeds 1-2: the pan's handle hidden, colour similarity 0.97).
     const auto no_bigger = [&](int i) {
-      const ClusterCandidate& c = r.candidates[static_cast<std::size_t>(i)];
-      const double dims_live[3] = {c.height_m, c.major_extent_m, c.minor_extent_m};
       for (int k = 0; k < 3; ++k) {
-        if (std::log(std::max(dims_live[k], 1e-4) / std::max(dims_demo[k], 1e-4)) > log_max_ratio) {
+        if (log_size_ratio(r.candidates[static_cast<std::size_t>(i)], k) > log_max_ratio) {
           return false;
         }
       }

@@ -14,8 +14,8 @@ Eigen::Vector3d Rgb01(const cv::Vec3b& rgb) {
   return Eigen::Vector3d(rgb[0], rgb[1], rgb[2]) / 255.0;
 }
 
-/// Median of the valid depths of `mask` pixels (value `want`) in the 5x5 window at (u, v); 0 if
-/// none.
+/// The valid depths of the 5x5 window at (u, v) on the object (`want`) or off it (!`want`):
+/// their median, or with `nearest` their minimum; 0 if there is none.
 double NeighbourhoodDepth(const cv::Mat& depth_m, const cv::Mat& mask, int u, int v, bool want,
                           double min_m, double max_m, bool nearest) {
   std::vector<float> z;
