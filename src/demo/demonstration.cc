@@ -559,6 +559,7 @@ Demonstration LoadDemonstration(const fs::path& dir) {
     plan["servo_arm"].Fail(std::string(robot::ToString(demo.plan.servo_arm)) +
                            " differs from the demo's servo_arm " + robot::ToString(demo.servo_arm));
   }
+  demo.loaded_from = dir;
   return demo;
 }
 

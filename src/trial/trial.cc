@@ -264,11 +264,13 @@ namespace {
 // these need the task and the robot's kinematics. X_RB is FK(bottleneck_state) when recorded:
 // 0.1 mm / 1 mrad allows for an X_RB written with fewer digits by another tool.
 void CheckDemoAgreesWithItself(const demo::Demonstration& demo, const tasks::TaskSpec& task) {
+  const std::string yaml =
+      demo.loaded_from.empty() ? "demo.yaml" : (demo.loaded_from / "demo.yaml").string();
   if (demo.plan.paradigm != task.paradigm) {
     throw config::ConfigError(std::string("the demonstration's plan.paradigm is ") +
                               coordination::ToString(demo.plan.paradigm) + ", the task " +
-                              task.name + "'s is " + coordination::ToString(task.paradigm) +
-                              " (demo.yaml plan.paradigm)");
+                              task.name + "'s is " + coordination::ToString(task.paradigm) + " (" +
+                              yaml + " plan.paradigm)");
   }
   const kinematics::ArmModel model =
       kinematics::ArmModel::FromDescription(robot::DefaultRobotDescription(), demo.servo_arm);
@@ -281,10 +283,9 @@ void CheckDemoAgreesWithItself(const demo::Demonstration& demo, const tasks::Tas
     char buffer[256];
     std::snprintf(buffer, sizeof(buffer),
                   "the demonstration's X_RB is %.2f mm / %.3f deg from the TCP pose its "
-                  "bottleneck_state gives (forward kinematics of the %s arm; demo.yaml X_RB, "
-                  "bottleneck_state)",
+                  "bottleneck_state gives (forward kinematics of the %s arm; ",
                   1e3 * dt_m, dr_rad * 180.0 / M_PI, robot::ToString(demo.servo_arm));
-    throw config::ConfigError(buffer);
+    throw config::ConfigError(buffer + yaml + " X_RB, bottleneck_state)");
   }
 }
 

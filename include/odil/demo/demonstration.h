@@ -49,6 +49,9 @@ struct Demonstration {
   coordination::JointTrajectory trajectory;
   /// The demo cut into primitives under its paradigm (as the task declares it).
   coordination::TaskPlan plan;
+  /// The folder LoadDemonstration read it from, for messages about fields that disagree with
+  /// each other (trial::RunTrial); empty for a demo made in memory. Not saved.
+  std::filesystem::path loaded_from;
 };
 
 /// Writes `demo` as a folder at `dir` (staged and moved into place; an existing non-empty `dir`

@@ -236,6 +236,8 @@ TEST_F(DemonstrationTest, RoundTripKeepsEveryField) {
   EXPECT_EQ(loaded.created_by, saved.created_by);
   EXPECT_EQ(loaded.servo_arm, saved.servo_arm);
   ExpectPoseEq(saved.X_RB, loaded.X_RB, "X_RB");
+  EXPECT_TRUE(saved.loaded_from.empty());
+  EXPECT_EQ(loaded.loaded_from, dir);  // Not saved: where it was read from.
 
   const robot::JointState& s0 = saved.bottleneck_state;
   const robot::JointState& s1 = loaded.bottleneck_state;

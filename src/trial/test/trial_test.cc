@@ -290,10 +290,20 @@ TEST(Trial, RefusesADemoThatDisagreesWithItselfOrTheTask) {
   EXPECT_NE(err.find("plan.paradigm is act-act, the task insert_pencil's is stabilize-act"),
             std::string::npos)
       << err;
+  EXPECT_NE(err.find("(demo.yaml plan.paradigm)"), std::string::npos) << err;
+  // A demo read from a folder is named by its path, so that a bench's or a script's user knows
+  // which of their demos it is.
+  demo.loaded_from = "/data/demos/pencil_3";
+  err = error_of(demo);
+  EXPECT_NE(err.find("(/data/demos/pencil_3/demo.yaml plan.paradigm)"), std::string::npos) << err;
   demo = CameraOnlyDemo(task, demo_world);
   demo.X_RB = demo.X_RB * geometry::Pose::FromTranslation(Eigen::Vector3d(0.005, 0.0, 0.0));
+  demo.loaded_from = "/data/demos/pencil_3";
   err = error_of(demo);
   EXPECT_NE(err.find("X_RB is 5.00 mm / 0.000 deg from the TCP pose its bottleneck_state gives"),
+            std::string::npos)
+      << err;
+  EXPECT_NE(err.find("right arm; /data/demos/pencil_3/demo.yaml X_RB, bottleneck_state)"),
             std::string::npos)
       << err;
 }
