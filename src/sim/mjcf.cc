@@ -53,14 +53,18 @@ cv::Vec3d PlainColour(const ObjectInstance& inst) {
   if (inst.object.materials.empty()) return {0.5, 0.5, 0.5};
   TextureSpec spec = inst.object.materials.front().texture;
   spec.seed += inst.texture_seed_offset;
-  if (spec.base_rgb[0] >= 0.0) return {spec.base_rgb[0], spec.base_rgb[1], spec.base_rgb[2]};
+  if (spec.base_rgb[0] >= 0.0) {
+    const cv::Vec3d given(spec.base_rgb[0], spec.base_rgb[1], spec.base_rgb[2]);
+    return inst.recoloured ? LookalikeColour(given) : given;
+  }
   const cv::Vec3b c = GenerateTexture(spec).at<cv::Vec3b>(0, 0);
   return {c[0] / 255.0, c[1] / 255.0, c[2] / 255.0};
 }
 
 /// `plain_rgb`: draw the material in this one colour, without its print (a plain object).
+/// `recoloured`: a given base colour is drawn as LookalikeColour of it (ObjectInstance).
 void AddMaterial(const MaterialSpec& m, const std::string& full_name, std::uint64_t seed_offset,
-                 std::ostringstream& assets, GeneratedModel& out,
+                 bool recoloured, std::ostringstream& assets, GeneratedModel& out,
                  const std::optional<cv::Vec3d>& plain_rgb = std::nullopt) {
   static const char* kFaces[] = {"fileright", "fileleft", "fileup", "filedown", "filefront",
                                  "fileback"};
@@ -70,6 +74,10 @@ void AddMaterial(const MaterialSpec& m, const std::string& full_name, std::uint6
   if (plain_rgb) {
     spec.pattern = TexturePattern::kUniform;
     for (int k = 0; k < 3; ++k) spec.base_rgb[k] = (*plain_rgb)[k];
+  } else if (recoloured && spec.base_rgb[0] >= 0.0) {
+    const cv::Vec3d other =
+        LookalikeColour(cv::Vec3d(spec.base_rgb[0], spec.base_rgb[1], spec.base_rgb[2]));
+    for (int k = 0; k < 3; ++k) spec.base_rgb[k] = other[k];
   }
   if (m.cube) {
     assets << "    <texture name=\"" << full_name << "\" type=\"cube\"";
@@ -229,8 +237,8 @@ GeneratedModel GenerateWorldMjcf(const robot::RobotDescription& robot,
     offheight = std::max(offheight, c.height);
   }
   std::ostringstream assets, world, actuators, contacts, equalities;
-  AddMaterial(scene.table_material, "table", 0, assets, out);
-  AddMaterial(scene.background_material, "background", 0, assets, out);
+  AddMaterial(scene.table_material, "table", 0, false, assets, out);
+  AddMaterial(scene.background_material, "background", 0, false, assets, out);
 
   // Table: the top surface is z = 0 in R. The visible slab does not collide; a plane at its top
   // surface does (group 3: collision only, not rendered). MuJoCo 2.2's box-box collider returns
@@ -305,7 +313,8 @@ GeneratedModel GenerateWorldMjcf(const robot::RobotDescription& robot,
     const std::optional<cv::Vec3d> plain_rgb =
         inst.plain ? std::optional<cv::Vec3d>(PlainColour(inst)) : std::nullopt;
     for (const MaterialSpec& m : inst.object.materials) {
-      AddMaterial(m, inst.name + "/" + m.name, inst.texture_seed_offset, assets, out, plain_rgb);
+      AddMaterial(m, inst.name + "/" + m.name, inst.texture_seed_offset, inst.recoloured, assets,
+                  out, plain_rgb);
     }
     asset_spans.push_back({assets_before, LineCount(assets.str()) - assets_before, inst.name,
                            "materials", inst.object.source, 0});

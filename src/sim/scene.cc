@@ -1,5 +1,6 @@
 #include "odil/sim/scene.h"
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <set>
@@ -35,6 +36,14 @@ Pose LookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target, const Eig
   R.col(1) = y;
   R.col(2) = z;
   return Pose(R, eye);
+}
+
+bool LooksTheSameWhateverTheSeed(const ObjectInstance& instance) {
+  const std::vector<MaterialSpec>& materials = instance.object.materials;
+  if (materials.empty()) return true;
+  if (instance.plain) return materials.front().texture.base_rgb[0] >= 0.0;
+  return std::all_of(materials.begin(), materials.end(),
+                     [](const MaterialSpec& m) { return LooksTheSameWhateverTheSeed(m.texture); });
 }
 
 namespace {

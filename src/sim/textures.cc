@@ -1,5 +1,7 @@
 #include "odil/sim/textures.h"
 
+#include <algorithm>
+#include <cmath>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <random>
@@ -192,6 +194,57 @@ cv::Mat GenerateTexture(const TextureSpec& spec) {
       break;
   }
   return img;  // Colours were drawn as RGB triples throughout.
+}
+
+bool LooksTheSameWhateverTheSeed(const TextureSpec& spec) {
+  return spec.pattern == TexturePattern::kUniform && spec.base_rgb[0] >= 0.0;
+}
+
+cv::Vec3d LookalikeColour(const cv::Vec3d& rgb) {
+  // HSV by hand (OpenCV's 8-bit conversion would round the hue to 2 degrees).
+  const double v = std::max({rgb[0], rgb[1], rgb[2]});
+  const double lo = std::min({rgb[0], rgb[1], rgb[2]});
+  const double chroma = v - lo;
+  const double s = v > 0.0 ? chroma / v : 0.0;
+  if (s < 0.2) {
+    const double dv = v < 0.5 ? 0.45 : -0.45;
+    return {std::clamp(rgb[0] + dv, 0.0, 1.0), std::clamp(rgb[1] + dv, 0.0, 1.0),
+            std::clamp(rgb[2] + dv, 0.0, 1.0)};
+  }
+  double h_deg;  // Hue of the colour, [0, 360).
+  if (v == rgb[0]) {
+    h_deg = 60.0 * std::fmod((rgb[1] - rgb[2]) / chroma + 6.0, 6.0);
+  } else if (v == rgb[1]) {
+    h_deg = 60.0 * ((rgb[2] - rgb[0]) / chroma + 2.0);
+  } else {
+    h_deg = 60.0 * ((rgb[0] - rgb[1]) / chroma + 4.0);
+  }
+  h_deg = std::fmod(h_deg + 150.0, 360.0);
+  // Back to RGB with the same value and saturation.
+  const double sector = h_deg / 60.0;
+  const double x = chroma * (1.0 - std::abs(std::fmod(sector, 2.0) - 1.0));
+  cv::Vec3d out;
+  switch (static_cast<int>(sector)) {
+    case 0:
+      out = {chroma, x, 0.0};
+      break;
+    case 1:
+      out = {x, chroma, 0.0};
+      break;
+    case 2:
+      out = {0.0, chroma, x};
+      break;
+    case 3:
+      out = {0.0, x, chroma};
+      break;
+    case 4:
+      out = {x, 0.0, chroma};
+      break;
+    default:
+      out = {chroma, 0.0, x};
+      break;
+  }
+  return out + cv::Vec3d(lo, lo, lo);
 }
 
 std::vector<unsigned char> EncodePng(const cv::Mat& rgb) {

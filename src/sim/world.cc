@@ -180,6 +180,12 @@ World::World(robot::RobotDescription robot, SceneDescription scene, WorldOptions
     }
     for (ObjectInstance& o : scene_.objects) {
       if (o.task_object || task_kinds.count(o.object.type_name) > 0) o.plain = true;
+      // A look-alike whose plain colour is given (not drawn from its seed) would be the task
+      // object's identical twin: it is recoloured (ObjectInstance::recoloured).
+      if (!o.task_object && task_kinds.count(o.object.type_name) > 0 &&
+          LooksTheSameWhateverTheSeed(o)) {
+        o.recoloured = true;
+      }
     }
   }
   // Camera slots: the global camera, then every mounted camera.

@@ -307,6 +307,11 @@ void AddDistractors(const TaskSpec& task, const ClutterOptions& clutter, SplitMi
       inst.object = target.object;
       inst.texture_seed_offset = target.texture_seed_offset + 1000 + rng.Next() % 1000;
       inst.plain = target.plain;  // A plain object's look-alike is plain, in another colour.
+      // Another seed would draw an object of given uniform colours the same: an identical twin
+      // that no camera can tell from the task object (a user's plain jar, docs/examples/jar_lid,
+      // converged on its twin 24 cm away). Its colours are changed instead; no draw is taken
+      // from `rng`, so every other placement is as before.
+      inst.recoloured = sim::LooksTheSameWhateverTheSeed(inst);
     } else {
       const std::string file = std::string("objects/") + kObjects[rng.Index(std::size(kObjects))] + ".yaml";
       inst.object = sim::LoadObject((std::filesystem::path(robot::AssetDir()) / file).string());

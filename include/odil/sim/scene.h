@@ -49,7 +49,15 @@ struct ObjectInstance {
   /// look-alike with another offset has another colour. `print: none` in a scene or task
   /// file's object entry; world.plain_task_objects sets it for the task objects.
   bool plain = false;
+  /// A look-alike (the first 4dof+ distractor) of an object that its seeds draw the same,
+  /// plain in a given colour or every material uniform in a given colour: each given colour is
+  /// drawn as sim::LookalikeColour of it, so that it does not look the same as the task object.
+  bool recoloured = false;
 };
+
+/// Whether another texture_seed_offset would draw `instance` the same: plain with its first
+/// material's colour given, or every material uniform in a given colour (sim::TextureSpec).
+bool LooksTheSameWhateverTheSeed(const ObjectInstance& instance);
 
 struct LightSpec {
   Eigen::Vector3d pos_R{0.6, 0.0, 1.6};

@@ -34,6 +34,15 @@ struct TextureSpec {
 /// Renders the texture as an RGB (not BGR) CV_8UC3 image.
 cv::Mat GenerateTexture(const TextureSpec& spec);
 
+/// Whether the texture's colours come from `base_rgb` alone, so that another seed would draw
+/// it the same (a uniform pattern in a given colour; the faint noise aside).
+bool LooksTheSameWhateverTheSeed(const TextureSpec& spec);
+
+/// A colour plainly unlike `rgb` (0..1), for a look-alike that would otherwise be drawn the
+/// same: the hue turned by 150 degrees, or for a greyish colour (saturation < 0.2) the value
+/// moved by 0.45 towards the other end. Deterministic: no seed.
+cv::Vec3d LookalikeColour(const cv::Vec3d& rgb);
+
 /// PNG-encodes an RGB image (for MuJoCo's virtual file system).
 std::vector<unsigned char> EncodePng(const cv::Mat& rgb);
 

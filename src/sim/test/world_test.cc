@@ -182,6 +182,57 @@ TEST(World, PlainTaskObjectsLoseTheirPrint) {
   EXPECT_NEAR(print_contrast(by_entry).first, plain_contrast, 0.01);
 }
 
+// Hue turned by 150 degrees at the same value and saturation: red (0 deg) to 150 deg is
+// (0, 1, 0.5); a grey moves by 0.45 in value, towards the other end.
+TEST(Textures, LookalikeColourTurnsTheHueOrMovesAGrey) {
+  EXPECT_LT(cv::norm(LookalikeColour({1.0, 0.0, 0.0}) - cv::Vec3d(0.0, 1.0, 0.5)), 1e-12);
+  // Blue-ish (0.2, 0.4, 0.8): hue 220, value 0.8, chroma 0.6; at 10 deg: (0.8, 0.3, 0.2).
+  EXPECT_LT(cv::norm(LookalikeColour({0.2, 0.4, 0.8}) - cv::Vec3d(0.8, 0.3, 0.2)), 1e-12);
+  EXPECT_LT(cv::norm(LookalikeColour({0.8, 0.8, 0.75}) - cv::Vec3d(0.35, 0.35, 0.3)), 1e-12);
+  EXPECT_LT(cv::norm(LookalikeColour({0.1, 0.1, 0.1}) - cv::Vec3d(0.55, 0.55, 0.55)), 1e-12);
+  EXPECT_TRUE(LooksTheSameWhateverTheSeed(
+      TextureSpec{TexturePattern::kUniform, 3, 64, 64, {0.1, 0.2, 0.3}}));
+  EXPECT_FALSE(LooksTheSameWhateverTheSeed(TextureSpec{TexturePattern::kUniform, 3, 64, 64}));
+  EXPECT_FALSE(
+      LooksTheSameWhateverTheSeed(TextureSpec{TexturePattern::kLabel, 3, 64, 64, {0.1, 0.2, 0.3}}));
+}
+
+// A look-alike of an object drawn in given uniform colours (a user's plain jar) would be its
+// identical twin whatever its seed: it is recoloured, and the global camera sees the difference.
+TEST(World, ARecolouredLookalikeLooksOtherwise) {
+  SceneDescription scene = LoadScene("default");
+  ObjectInstance& box = scene.objects[*scene.FindObject("box")];
+  for (MaterialSpec& m : box.object.materials) {
+    m.texture.pattern = TexturePattern::kUniform;
+    m.texture.base_rgb[0] = 0.16;
+    m.texture.base_rgb[1] = 0.32;
+    m.texture.base_rgb[2] = 0.78;
+  }
+  EXPECT_TRUE(LooksTheSameWhateverTheSeed(box));
+  auto mean_in_mask = [&](bool recoloured, std::uint64_t seed_offset) {
+    SceneDescription s = scene;
+    ObjectInstance& b = s.objects[*s.FindObject("box")];
+    b.recoloured = recoloured;
+    b.texture_seed_offset = seed_offset;
+    World world(robot::DefaultRobotDescription(), s, NoiselessOptions());
+    const Capture cap = world.CaptureCamera(0, true);
+    return cv::mean(cap.frame.rgb, cap.task_mask);
+  };
+  const cv::Scalar as_given = mean_in_mask(false, 0);
+  const cv::Scalar other_seed = mean_in_mask(false, 1017);
+  const cv::Scalar recoloured = mean_in_mask(true, 1017);
+  std::printf(
+      "mean RGB in the mask: as given (%.0f %.0f %.0f), another seed (%.0f %.0f %.0f), "
+      "recoloured (%.0f %.0f %.0f)\n",
+      as_given[0], as_given[1], as_given[2], other_seed[0], other_seed[1], other_seed[2],
+      recoloured[0], recoloured[1], recoloured[2]);
+  EXPECT_LT(cv::norm(as_given - other_seed), 3.0) << "another seed alone draws the twin";
+  EXPECT_GT(cv::norm(as_given - recoloured), 60.0);
+  // A printed object's look is its seed's: it is not a twin and stays as it is.
+  const SceneDescription printed = LoadScene("default");
+  EXPECT_FALSE(LooksTheSameWhateverTheSeed(printed.objects[*printed.FindObject("box")]));
+}
+
 TEST(World, PositionServoReachesTarget) {
   World world(robot::DefaultRobotDescription(), LoadScene("default"), NoiselessOptions());
   SimRobot robot(&world);

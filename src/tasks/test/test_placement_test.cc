@@ -219,6 +219,7 @@ TEST(TestPlacement, FourDofPlusAddsDistractorsAndAnOccluder) {
         if (o.object.mjcf_fragment == target.object.mjcf_fragment) {
           ++with_similar;
           EXPECT_NE(o.texture_seed_offset, target.texture_seed_offset);
+          EXPECT_FALSE(o.recoloured) << "a printed twin differs by its seed alone";
         }
       }
       if (!p.occluder.empty()) {
@@ -232,6 +233,38 @@ TEST(TestPlacement, FourDofPlusAddsDistractorsAndAnOccluder) {
     EXPECT_GE(with_occluder, 18) << name;
     EXPECT_GE(changed_table, 19) << name;
   }
+}
+
+// The twin of a task object drawn in given uniform colours (a user's plain jar) is recoloured,
+// since another seed would draw it the same; the placement is otherwise the one a printed
+// object gets (no draw is taken for it).
+TEST(TestPlacement, TheTwinOfAUniformObjectIsRecoloured) {
+  const TaskSpec printed = LoadTask("insert_pencil");
+  TaskSpec uniform = printed;
+  sim::ObjectInstance& sharpener = uniform.scene.objects[*uniform.scene.FindObject("sharpener")];
+  for (sim::MaterialSpec& m : sharpener.object.materials) {
+    m.texture.pattern = sim::TexturePattern::kUniform;
+    m.texture.base_rgb[0] = 0.16;
+    m.texture.base_rgb[1] = 0.32;
+    m.texture.base_rgb[2] = 0.78;
+  }
+  int twins = 0;
+  for (std::uint64_t seed = 1; seed <= 5; ++seed) {
+    SCOPED_TRACE("seed " + std::to_string(seed));
+    const TestPlacement a = SampleTestPlacement(printed, Condition::k4DofPlus, seed);
+    const TestPlacement b = SampleTestPlacement(uniform, Condition::k4DofPlus, seed);
+    ASSERT_EQ(a.distractors, b.distractors);
+    for (const std::string& d : b.distractors) {
+      const sim::ObjectInstance& o = b.scene.objects[*b.scene.FindObject(d)];
+      const sim::ObjectInstance& o_printed = a.scene.objects[*a.scene.FindObject(d)];
+      EXPECT_LT((o.X_RO.translation() - o_printed.X_RO.translation()).norm(), 1e-12);
+      const bool twin = o.object.mjcf_fragment == sharpener.object.mjcf_fragment;
+      twins += twin;
+      EXPECT_EQ(o.recoloured, twin) << d;
+      EXPECT_FALSE(o_printed.recoloured) << d;
+    }
+  }
+  EXPECT_GE(twins, 4);
 }
 
 // In the rendered world the occluder hides part of the task object's global-camera mask (and
