@@ -22,6 +22,7 @@
 #include "commands.h"
 #include "odil/coordination/adapt.h"
 #include "odil/kinematics/ik.h"
+#include "odil/tasks/checked_demonstration.h"
 #include "odil/tasks/demonstrator.h"
 #include "odil/tasks/evaluator.h"
 #include "odil/tasks/task_spec.h"
@@ -44,20 +45,17 @@ struct CheckArgs {
   std::uint64_t first_seed = 1;
 };
 
-/// The demonstrator's script on `world`, with the predicate evaluated after it: "" if the task
-/// was achieved, else why not.
+/// The demonstrator's script on `world` with the checks `odil demo` makes (the physics and the
+/// arms after the script and after the predicate's hold, the predicate): "" if the task was
+/// achieved, else why not.
 std::string Demonstrate(sim::World& world, const tasks::TaskSpec& task, std::uint64_t seed,
                         tasks::DemonstratorResult* recorded, double* held_s) {
-  const tasks::StartPoses start = tasks::RecordStartPoses(world, task.success);
   tasks::DemonstratorOptions options;
   options.seed = seed;
-  *recorded = tasks::RecordDemonstration(world, task, options);
-  if (!recorded->ok()) return "the demonstrator failed: " + recorded->message;
-  if (!world.physics_problem().empty()) return "the simulation broke: " + world.physics_problem();
-  if (!world.arm_collision().empty()) return world.arm_collision();
-  const tasks::Outcome outcome = tasks::Evaluate(world, task, &start);
-  *held_s = outcome.held_s;
-  return outcome.success ? "" : "not achieved: " + outcome.reason;
+  const tasks::CheckedDemonstration checked = tasks::DemonstrateAndCheck(world, task, options);
+  *recorded = checked.recorded;
+  *held_s = checked.verdict.held_s;
+  return checked.Why(task.name);
 }
 
 /// The servo arm put at the test bottleneck (joints q_rad, as the robot reads them) in the

@@ -19,6 +19,7 @@
 #include "odil/report/html_report.h"
 #include "odil/report/run_report.h"
 #include "odil/report/video_writer.h"
+#include "odil/tasks/checked_demonstration.h"
 #include "odil/tasks/demonstrator.h"
 #include "odil/tasks/evaluator.h"
 #include "odil/tasks/task_spec.h"
@@ -209,40 +210,26 @@ void RunDemo(const DemoArgs& args) {
   tasks::DemonstratorOptions options;
   options.seed = args.seed;
   options.stop = &g_stop;
-  // The task's success predicate is evaluated on the demonstration itself (issue 23: a user's
-  // own task must say whether its demo did the task before any trial is run).
-  const tasks::StartPoses start_poses = tasks::RecordStartPoses(*world, task.success);
-  progress("demonstrating: bottleneck, captures, script (Ctrl-C stops, nothing is written)");
-  const tasks::DemonstratorResult recorded = tasks::RecordDemonstration(*world, task, options);
+  // The task's success predicate is evaluated on the demonstration itself, after checking that
+  // the simulation held and the arms kept apart (issue 23: a user's own task must say whether
+  // its demo did the task before any trial is run). `odil task check` runs the same checks.
+  progress(
+      "demonstrating: bottleneck, captures, script, then the task's success predicate "
+      "(Ctrl-C stops, nothing is written)");
+  const tasks::CheckedDemonstration checked = tasks::DemonstrateAndCheck(*world, task, options);
+  const tasks::DemonstratorResult& recorded = checked.recorded;
   if (recorded.status == tasks::DemonstratorStatus::kInterrupted) {
-    throw std::runtime_error("demo of " + task.name + " " + recorded.message + "; nothing written");
+    throw std::runtime_error("demo of " + task.name + " " + checked.Why(task.name) +
+                             "; nothing written");
   }
-  if (!recorded.ok()) {
-    throw std::runtime_error("the demonstrator could not perform " + task.name + ": " +
-                             recorded.message);
+  if (!recorded.ok() || checked.broken()) {
+    throw std::runtime_error(checked.Why(task.name) + "; nothing written");
   }
-  // The task author must hear of a broken simulation (issue 23: 92 resting contacts filled
-  // MuJoCo's buffer and the grippers closed through the bar, with one line on stderr) and of
-  // arms that ran into each other (the script's paths cross).
-  const auto refuse_broken_world = [&](const char* when) {
-    if (!world->physics_problem().empty()) {
-      throw std::runtime_error("the simulation of " + task.name + " broke " + when + " (" +
-                               world->physics_problem() + "); nothing written");
-    }
-    if (!world->arm_collision().empty()) {
-      throw std::runtime_error("in the demonstration of " + task.name + " " +
-                               world->arm_collision() + " (" + when +
-                               "): the script's paths cross; nothing written");
-    }
-  };
-  refuse_broken_world("during the demonstration");
-  progress("checking the task's success predicate on the demonstration");
-  const tasks::Outcome verdict = tasks::Evaluate(*world, task, &start_poses);
-  refuse_broken_world("while checking the demo");
   stop_if_interrupted("while the demo was checked");
+  const tasks::Outcome& verdict = checked.verdict;
   if (!verdict.success && !args.keep_failed) {
-    throw std::runtime_error("the demonstration of " + task.name + " did not achieve the task: " +
-                             verdict.reason + "; nothing written (--keep-failed writes it anyway)");
+    throw std::runtime_error(checked.Why(task.name) +
+                             "; nothing written (--keep-failed writes it anyway)");
   }
   demo::WriteDemonstration(recorded.demonstration, out);
   // What the demo was recorded with (only its world section applies), beside the demo.

@@ -74,7 +74,7 @@ if "$ODIL" task check --task-file "$WORK/too_high.yaml" --conditions 4dof --plac
   > "$WORK/check_bad.log" 2>&1; then
   fail "task check passed a task whose demo does not achieve it"
 fi
-grep -q "^demo     FAILED (world seed 0): not achieved: above(tray)" "$WORK/check_bad.log" ||
+grep -q "^demo     FAILED (world seed 0): the demonstration of lift_tray did not achieve the task: above(tray)" "$WORK/check_bad.log" ||
   fail "task check did not give the predicate's verdict: $(cat "$WORK/check_bad.log")"
 # A fixed post where placement 4dof seed 1 puts the test bottleneck (tray 4 deg and (+2.0, +4.7)
 # cm from the demo's, so X_RBt = (0.471, -0.113, 0.200) in R), clear of the demo's own

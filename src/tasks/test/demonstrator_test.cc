@@ -9,6 +9,7 @@
 #include <opencv2/core.hpp>
 
 #include "odil/kinematics/arm_model.h"
+#include "odil/tasks/checked_demonstration.h"
 #include "odil/tasks/evaluator.h"
 #include "odil/tasks/test_placement.h"
 
@@ -32,6 +33,7 @@ struct Recorded {
   std::unique_ptr<sim::World> world;
   DemonstratorResult result;
   Outcome outcome;
+  CheckedDemonstration checked;  ///< As `odil demo` and `odil task check` see it.
   Pose X_RO_demo;
 };
 
@@ -47,8 +49,11 @@ Recorded Record(const std::string& task_name, const DemonstratorOptions& options
   }
   r.X_RO_demo = r.world->ObjectPose(r.task.task_object);
   const StartPoses start = RecordStartPoses(*r.world, r.task.success);
-  r.result = RecordDemonstration(*r.world, r.task, options);
-  r.outcome = Evaluate(*r.world, r.task, &start);
+  r.checked = DemonstrateAndCheck(*r.world, r.task, options);
+  r.result = r.checked.recorded;
+  // A script that stopped early is not evaluated by DemonstrateAndCheck; its tests look at
+  // the predicate all the same.
+  r.outcome = r.checked.evaluated ? r.checked.verdict : Evaluate(*r.world, r.task, &start);
   return r;
 }
 
@@ -105,6 +110,9 @@ TEST_F(LiftRackDemo, SucceedsInSimulation) {
   ASSERT_TRUE(recorded_->result.ok()) << recorded_->result.message;
   EXPECT_TRUE(recorded_->outcome.success) << recorded_->outcome.reason;
   EXPECT_NEAR(recorded_->outcome.held_s, recorded_->task.success.hold_s, 1e-9);
+  EXPECT_TRUE(recorded_->checked.achieved());
+  EXPECT_FALSE(recorded_->checked.broken());
+  EXPECT_EQ(recorded_->checked.Why("lift_rack"), "");
 }
 
 TEST_F(LiftRackDemo, RecordsOnlyWhatARealDemoYields) {
@@ -133,6 +141,13 @@ TEST(LiftRack, FailsWhenOneGripperDoesNotClose) {
   const Recorded r = Record("lift_rack", options);
   ASSERT_TRUE(r.result.ok()) << r.result.message;
   EXPECT_FALSE(r.outcome.success);
+  // What `odil demo` refuses it with: the predicate's verdict, not a broken world.
+  EXPECT_TRUE(r.checked.evaluated);
+  EXPECT_FALSE(r.checked.broken()) << r.checked.physics_problem << r.checked.arm_collision;
+  EXPECT_FALSE(r.checked.achieved());
+  const std::string why = r.checked.Why("lift_rack");
+  EXPECT_EQ(why.rfind("the demonstration of lift_rack did not achieve the task: ", 0), 0u) << why;
+  EXPECT_NE(why.find(r.outcome.reason), std::string::npos) << why;
   // Lifted by the left handle alone the rack hangs tilted with its right end on the table.
   ASSERT_EQ(r.outcome.measurements.size(), 2u);
   EXPECT_FALSE(r.outcome.measurements[1].ok) << r.outcome.measurements[1].detail;
