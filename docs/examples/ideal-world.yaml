@@ -15,3 +15,5 @@ world:
     hands:
       grasp_play: false
       arm_collisions: false
+    lighting:
+      light_colour: false

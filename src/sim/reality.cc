@@ -53,6 +53,17 @@ void HandRealism::Validate(const std::string& what) const {
   CheckRange(what, "grasp_play_rad", grasp_play_rad, 0.0, 0.5, "rad");
 }
 
+void LightingRealism::Validate(const std::string& what) const {
+  // The range of the Planckian-locus fit sim::PlanckianChromaticity uses.
+  CheckRange(what, "light_cct_min_k", light_cct_min_k, 1667.0, 25000.0, "K");
+  CheckRange(what, "light_cct_max_k", light_cct_max_k, 1667.0, 25000.0, "K");
+  if (light_cct_min_k > light_cct_max_k) {
+    throw config::ConfigError(what + ".light_cct_min_k (" + Shown(light_cct_min_k) +
+                              " K) must not exceed light_cct_max_k (" + Shown(light_cct_max_k) +
+                              " K)");
+  }
+}
+
 RealityOptions RealityOptions::Ideal() {
   RealityOptions o;
   o.robot.kinematic_errors = false;
@@ -64,6 +75,7 @@ RealityOptions RealityOptions::Ideal() {
   o.cameras.exposure_variation = false;
   o.hands.grasp_play = false;
   o.hands.arm_collisions = false;
+  o.lighting.light_colour = false;
   return o;
 }
 
@@ -72,6 +84,7 @@ void RealityOptions::Validate() const {
   timing.Validate("reality.timing");
   cameras.Validate("reality.cameras");
   hands.Validate("reality.hands");
+  lighting.Validate("reality.lighting");
 }
 
 }  // namespace odil::sim

@@ -9,6 +9,7 @@
 
 #include "odil/config/yaml_node.h"
 #include "odil/geometry/so3.h"
+#include "odil/sim/light_colour.h"
 #include "odil/sim/mujoco_conversions.h"
 #include "opencv2/imgproc.hpp"
 
@@ -188,6 +189,8 @@ World::World(robot::RobotDescription robot, SceneDescription scene, WorldOptions
       }
     }
   }
+  // Lights of different colours (a 4dof+ / 6dof+ placement drew them), white-balanced.
+  if (options_.reality.lighting.light_colour) TintLights(options_.reality.lighting, &scene_.lights);
   // Camera slots: the global camera, then every mounted camera.
   std::vector<CameraSlot> slots;
   {

@@ -202,7 +202,8 @@ SupportTop SupportTopFor(const sim::ObjectDescription& object, const ClutterOpti
 
 /// Another table top and backdrop, and other lighting (paper Section IV-B: background changes;
 /// it found illumination matters for stage 3).
-void ChangeLooks(const ClutterOptions& clutter, SplitMix64& rng, sim::SceneDescription* scene) {
+void ChangeLooks(const ClutterOptions& clutter, SplitMix64& rng, SplitMix64& colour_rng,
+                 sim::SceneDescription* scene) {
   const sim::TexturePattern patterns[] = {sim::TexturePattern::kWood, sim::TexturePattern::kSpeckle,
                                           sim::TexturePattern::kChecker, sim::TexturePattern::kUniform};
   sim::MaterialSpec& table = scene->table_material;
@@ -218,6 +219,10 @@ void ChangeLooks(const ClutterOptions& clutter, SplitMix64& rng, sim::SceneDescr
     light.ambient *= rng.Uniform(0.7, 1.3);
     light.pos_R += Eigen::Vector3d(rng.Symmetric(0.3), rng.Symmetric(0.3), 0.0);
   }
+  // Each light's colour temperature (world.reality.lighting maps the draw to kelvin). From a
+  // stream of its own, so that the distractors and the occluder drawn after this are where
+  // they were before lights had colours.
+  for (sim::LightSpec& light : scene->lights) light.colour_draw = colour_rng.Uniform(0.0, 1.0);
 }
 
 sim::MaterialSpec PlainMaterial(const std::string& name, sim::TexturePattern pattern,
@@ -618,7 +623,8 @@ TestPlacement SampleTestPlacement(const TaskSpec& task, Condition condition, std
   // support and the clutter are arranged around them; see MakeTestWorld).
   for (const auto& [name, X_RO] : p.X_RO) p.scene.objects[*task.scene.FindObject(name)].X_RO = X_RO;
 
-  ChangeLooks(clutter, extra, &p.scene);
+  SplitMix64 colour_rng{seed ^ 0xBB67AE8584CAA73Bull};  // The lights' colours' own stream.
+  ChangeLooks(clutter, extra, colour_rng, &p.scene);
   if (condition == Condition::k6DofPlus) {
     const Pose X_R_top(Eigen::Quaterniond(R_support),
                        p.X_RO.at(task.task_object).translation() + R_support * support_center_S);

@@ -434,6 +434,12 @@ void Visit(Fields& f, sim::RealityOptions& o) {
     f.Number("grasp_play_rad", h.grasp_play_rad, Closed(0.0, 0.5), "rad, ± uniform");
     f.Flag("arm_collisions", h.arm_collisions);
   });
+  f.Section("lighting", [&] {
+    sim::LightingRealism& l = o.lighting;
+    f.Flag("light_colour", l.light_colour);
+    f.Number("light_cct_min_k", l.light_cct_min_k, Closed(1667.0, 25000.0), "K");
+    f.Number("light_cct_max_k", l.light_cct_max_k, Closed(1667.0, 25000.0), "K");
+  });
 }
 
 void Visit(Fields& f, sim::WorldOptions& o) {

@@ -70,6 +70,8 @@ const std::vector<Effect>& Effects() {
        [](trial::TrialOptions& o) { o.world.reality.hands.grasp_play = false; }},
       {"arm_collisions", "the arms are solid to each other",
        [](trial::TrialOptions& o) { o.world.reality.hands.arm_collisions = false; }},
+      {"light_colour", "lights of different colours (4dof+, 6dof+)",
+       [](trial::TrialOptions& o) { o.world.reality.lighting.light_colour = false; }},
       {"calibration_error", "hand-eye calibration error",
        [](trial::TrialOptions& o) {
          o.world.wrist_calibration_error = {};

@@ -89,6 +89,20 @@ struct HandRealism {
   void Validate(const std::string& what) const;
 };
 
+/// Lights of different colours (a window's daylight and a warm lamp): in 4dof+ / 6dof+ each
+/// scene light gets its own correlated colour temperature (LightSpec::colour_draw places it in
+/// [light_cct_min_k, light_cct_max_k], uniform in mired), and the lights' mean colour cast is
+/// then removed, as the camera's auto white balance would (what that leaves is
+/// CameraRealism::white_balance_range). What no white balance removes is the lights' differences:
+/// a face lit by one light has another hue than a face lit by the other. sim/light_colour.h.
+struct LightingRealism {
+  bool light_colour = true;
+  double light_cct_min_k = 4000.0;
+  double light_cct_max_k = 6500.0;
+
+  void Validate(const std::string& what) const;
+};
+
 struct RealityOptions {
   /// The robot instance and its cameras (the lab), see the top of this file. A demo records
   /// it; a trial with another robot_seed runs on another robot.
@@ -97,6 +111,7 @@ struct RealityOptions {
   TimingRealism timing;
   CameraRealism cameras;
   HandRealism hands;
+  LightingRealism lighting;
 
   /// Every effect off: the ideal world of earlier versions (the ablation baseline).
   static RealityOptions Ideal();

@@ -66,6 +66,9 @@ struct LightSpec {
   Eigen::Vector3d ambient{0.1, 0.1, 0.1};
   bool directional = false;
   bool cast_shadow = false;
+  /// In [0, 1]: where this light's colour temperature lies in world.reality.lighting's range (a
+  /// 4dof+ / 6dof+ placement draws it; sim/light_colour.h). Negative: the scene's own colour.
+  double colour_draw = -1.0;
 };
 
 struct GlobalCameraSpec {

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "odil/config/yaml_node.h"
+#include "odil/sim/light_colour.h"
 #include "odil/sim/world.h"
 
 namespace odil::sim {
@@ -40,12 +41,13 @@ TEST(Reality, DefaultsAreTheRealisticWorldAndIdealSwitchesEveryEffectOff) {
   const RealityOptions real;
   EXPECT_TRUE(real.robot.kinematic_errors && real.robot.reading_errors &&
               real.robot.controller_dynamics && real.timing.frame_age && real.timing.motion_blur &&
-              real.cameras.intrinsics_error && real.cameras.exposure_variation);
+              real.cameras.intrinsics_error && real.cameras.exposure_variation &&
+              real.lighting.light_colour);
   const RealityOptions ideal = RealityOptions::Ideal();
   EXPECT_FALSE(ideal.robot.kinematic_errors || ideal.robot.reading_errors ||
                ideal.robot.controller_dynamics || ideal.timing.frame_age ||
                ideal.timing.motion_blur || ideal.cameras.intrinsics_error ||
-               ideal.cameras.exposure_variation);
+               ideal.cameras.exposure_variation || ideal.lighting.light_colour);
   EXPECT_NO_THROW(real.Validate());
 }
 
@@ -62,6 +64,94 @@ TEST(Reality, OutOfRangeValuesAreRefusedNamingTheField) {
   o = RealityOptions();
   o.cameras.focal_error_sigma = 0.5;
   EXPECT_THROW(o.Validate(), config::ConfigError);
+}
+
+// The Planckian-locus fit against the CIE 1931 locus as tabulated (e.g. Wyszecki & Stiles,
+// Color Science, Table 1(3.11)), and the sRGB matrix against its own white, D65.
+TEST(LightColour, ChromaticityFollowsThePlanckianLocusAndD65IsWhite) {
+  const struct {
+    double cct_k, x, y;
+  } locus[] = {{3000, 0.4369, 0.4041},
+               {4000, 0.3805, 0.3768},
+               {5000, 0.3451, 0.3516},
+               {6500, 0.3135, 0.3236}};
+  for (const auto& p : locus) {
+    const Eigen::Vector2d xy = PlanckianChromaticity(p.cct_k);
+    EXPECT_NEAR(xy.x(), p.x, 1.5e-3) << p.cct_k << " K";
+    EXPECT_NEAR(xy.y(), p.y, 1.5e-3) << p.cct_k << " K";
+  }
+  const Eigen::Vector3d d65 = LinearSrgbOfChromaticity({0.3127, 0.3290});
+  EXPECT_LT((d65 - Eigen::Vector3d::Ones()).cwiseAbs().maxCoeff(), 2e-3) << d65.transpose();
+  // Warmer is redder: R/B falls as the temperature rises.
+  double last_ratio = 1e9;
+  for (double t = 2000; t <= 10000; t += 500) {
+    const Eigen::Vector3d rgb = LinearSrgbOfChromaticity(PlanckianChromaticity(t));
+    EXPECT_LT(rgb.x() / rgb.z(), last_ratio) << t << " K";
+    last_ratio = rgb.x() / rgb.z();
+  }
+}
+
+// Draws map uniformly in mired onto the range; white balancing keeps grey lights' total
+// colour, leaves one colour for all lights unchanged, and leaves undrawn lights alone.
+TEST(LightColour, TintLightsKeepsTheTotalAndOnlyTheDifferencesShow) {
+  const LightingRealism lighting;  // 4000-6500 K.
+  EXPECT_NEAR(LightCctK(lighting, 0.0), 6500.0, 1e-9);
+  EXPECT_NEAR(LightCctK(lighting, 1.0), 4000.0, 1e-9);
+  EXPECT_NEAR(LightCctK(lighting, 0.5), 1e6 / (0.5 * (1e6 / 6500.0 + 1e6 / 4000.0)), 1e-9);
+
+  std::vector<LightSpec> lights(3);
+  lights[0].diffuse = Eigen::Vector3d::Constant(0.55);
+  lights[0].colour_draw = 1.0;  // Warm.
+  lights[1].diffuse = Eigen::Vector3d::Constant(0.3);
+  lights[1].colour_draw = 0.0;                         // Cool.
+  lights[2].diffuse = Eigen::Vector3d::Constant(0.2);  // No draw.
+  const std::vector<LightSpec> before = lights;
+  TintLights(lighting, &lights);
+  const Eigen::Vector3d total_before = before[0].diffuse + before[1].diffuse;
+  const Eigen::Vector3d total_after = lights[0].diffuse + lights[1].diffuse;
+  EXPECT_LT((total_after - total_before).cwiseAbs().maxCoeff(), 1e-12);
+  std::printf("4000 K light beside a 6500 K one, white-balanced: R/B %.3f and %.3f\n",
+              lights[0].diffuse.x() / lights[0].diffuse.z(),
+              lights[1].diffuse.x() / lights[1].diffuse.z());
+  EXPECT_GT(lights[0].diffuse.x() / lights[0].diffuse.z(), 1.1) << "the warm light is redder";
+  EXPECT_LT(lights[1].diffuse.x() / lights[1].diffuse.z(), 0.9) << "the cool light is bluer";
+  EXPECT_EQ(lights[2].diffuse, before[2].diffuse);
+  EXPECT_EQ(lights[2].ambient, before[2].ambient);
+
+  std::vector<LightSpec> same = before;
+  same[1].colour_draw = same[0].colour_draw;
+  TintLights(lighting, &same);
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_LT((same[i].diffuse - before[i].diffuse).cwiseAbs().maxCoeff(), 1e-12);
+    EXPECT_LT((same[i].ambient - before[i].ambient).cwiseAbs().maxCoeff(), 1e-12);
+  }
+}
+
+// In the world: with light_colour on, drawn lights get their colours in the rendered scene;
+// off (or with no draw, as in every demo), the scene's lights are as given.
+TEST(LightColour, TheWorldTintsDrawnLightsOnlyWhenTheEffectIsOn) {
+  SceneDescription scene = LoadScene("default");
+  ASSERT_GE(scene.lights.size(), 2u);
+  scene.lights[0].colour_draw = 1.0;
+  scene.lights[1].colour_draw = 0.0;
+  WorldOptions on = IdealOptions();
+  on.reality.lighting.light_colour = true;
+  const World tinted(robot::DefaultRobotDescription(), scene, on);
+  const World plain(robot::DefaultRobotDescription(), scene, IdealOptions());
+  const World undrawn(robot::DefaultRobotDescription(), LoadScene("default"), on);
+  const LightSpec& warm = tinted.scene().lights[0];
+  EXPECT_GT(warm.diffuse.x() / warm.diffuse.z(), 1.1);
+  EXPECT_EQ(plain.scene().lights[0].diffuse, scene.lights[0].diffuse);
+  EXPECT_EQ(undrawn.scene().lights[0].diffuse, LoadScene("default").lights[0].diffuse);
+  // MuJoCo got the tinted colour.
+  const int light0 = mj_name2id(tinted.model(), mjOBJ_LIGHT, "light0");
+  ASSERT_GE(light0, 0);
+  for (int c = 0; c < 3; ++c) {
+    EXPECT_NEAR(tinted.model()->light_diffuse[3 * light0 + c], warm.diffuse[c], 1e-6);
+  }
+  RealityOptions bad;
+  bad.lighting.light_cct_min_k = 7000.0;
+  EXPECT_THROW(bad.Validate(), config::ConfigError);
 }
 
 // The robot's kinematic errors: the TCP is not where the nominal model puts it, by the size of

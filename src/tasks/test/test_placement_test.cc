@@ -228,6 +228,21 @@ TEST(TestPlacement, FourDofPlusAddsDistractorsAndAnOccluder) {
         EXPECT_LE(p.occluded_fraction, 0.45);
       }
       changed_table += p.scene.table_material.texture.seed != task.scene.table_material.texture.seed;
+      // Every light gets a colour draw (world.reality.lighting turns it into a colour); 4dof
+      // keeps the scene's lights as they are.
+      std::vector<double> draws;
+      for (const sim::LightSpec& l : p.scene.lights) {
+        EXPECT_GE(l.colour_draw, 0.0);
+        EXPECT_LE(l.colour_draw, 1.0);
+        draws.push_back(l.colour_draw);
+      }
+      if (draws.size() >= 2) {
+        EXPECT_NE(draws[0], draws[1]);
+      }
+      for (const sim::LightSpec& l :
+           SampleTestPlacement(task, Condition::k4Dof, seed).scene.lights) {
+        EXPECT_LT(l.colour_draw, 0.0);
+      }
     }
     EXPECT_GE(with_similar, 15) << name;
     EXPECT_GE(with_occluder, 18) << name;
