@@ -174,6 +174,105 @@ void DescribeUnobserved(const Eigen::Matrix<double, 6, Eigen::Dynamic>& basis,
   if (out->unobserved.empty()) out->unobserved = "a combination of translation and rotation";
 }
 
+/// The pseudo-inverse Gauss-Newton step for `information` and `gradient` in the object-centred
+/// coordinates, solved on the scaled matrix (rotation x the object's radius, so both parts are
+/// in metres): a direction that no term observes (a cylinder's turn about its axis) takes no
+/// step. Returns the step and, in *scaled_norm, its scaled length.
+Vector6d PseudoInverseStep(const Matrix6d& information, const Vector6d& gradient,
+                           const Vector6d& scale, double* scaled_norm) {
+  const Matrix6d S_inv = scale.cwiseInverse().asDiagonal();
+  const Eigen::SelfAdjointEigenSolver<Matrix6d> eig(S_inv * information * S_inv);
+  const double floor = 1e-9 * std::max(1e-300, eig.eigenvalues().maxCoeff());
+  Vector6d step_scaled = Vector6d::Zero();
+  const Vector6d b = -(S_inv * gradient);
+  for (int k = 0; k < 6; ++k) {
+    const double lambda = eig.eigenvalues()(k);
+    if (lambda > floor) {
+      step_scaled += eig.eigenvectors().col(k) * (eig.eigenvectors().col(k).dot(b) / lambda);
+    }
+  }
+  *scaled_norm = step_scaled.norm();
+  return S_inv * step_scaled;
+}
+
+/// What FitWithOutline needs of the estimator: the bottleneck object and the options.
+struct OutlineModel {
+  const std::vector<Eigen::Vector3d>& p_CwB;
+  const std::vector<Eigen::Vector3d>& p_CwB_coarse;
+  const Eigen::Vector3d& centroid_CwB;
+  const Vector6d& scale;
+  const internal::SilhouetteModel& silhouette;
+  const WristGeometryOptions& options;
+};
+
+struct OutlineFit {
+  Pose X;  ///< The joint fit, or the ICP's solution if the outline was not used.
+  /// The outline's equations at X; empty (num_points 0) if it was not used.
+  internal::SilhouetteNormalEquations silhouette;
+  std::string note;  ///< What became of the outline, for the estimate's message.
+};
+
+/// Joint Gauss-Newton on the shape (point-to-plane rows) and the outline (docs/stage2.md,
+/// "Silhouette term"), from the ICP's solution X_icp: the shape holds what it observes, the
+/// outline pulls the rest. The outline is refused, and X_icp kept, if too few of its points
+/// are inliers or their RMS is too high at the end.
+OutlineFit FitWithOutline(const OutlineModel& m, const camera::RgbdFrame& live,
+                          const O3dCloud& fine, const open3d::geometry::KDTreeFlann& tree,
+                          const Pose& X_icp) {
+  const WristGeometryOptions& o = m.options;
+  OutlineFit fit;
+  fit.X = X_icp;
+  Eigen::AlignedBox3d predicted;
+  for (const Eigen::Vector3d& p : m.p_CwB_coarse) predicted.extend(X_icp * p);
+  const internal::LiveSilhouette live_silhouette = m.silhouette.Observe(
+      live, ProjectedBox(live.intrinsics, predicted, o.min_depth_m, o.silhouette_margin_px),
+      o.silhouette_min_points);
+  if (live_silhouette.empty()) {
+    fit.note = "no object-coloured region in view";
+    return fit;
+  }
+  const double geometric_variance = o.correlation_factor * o.min_sigma_m * o.min_sigma_m;
+  Pose X = X_icp;
+  for (int iteration = 0; iteration < o.silhouette_iterations; ++iteration) {
+    const Eigen::Vector3d c_Cw = X * m.centroid_CwB;
+    const GeometricEquations geo = Geometric(m.p_CwB, fine, tree, X, c_Cw, o.fine_correspondence_m);
+    const internal::SilhouetteNormalEquations outline =
+        internal::SilhouetteEquations(m.silhouette.contour_CwB(), live_silhouette, live.intrinsics,
+                                      X, c_Cw, o.silhouette_huber_px);
+    if (outline.num_points == 0) break;
+    const double silhouette_variance = o.silhouette_correlation_factor *
+                                       std::pow(o.silhouette_sigma_px * outline.metres_per_px, 2);
+    const Matrix6d information = geo.H / geometric_variance + outline.H / silhouette_variance;
+    const Vector6d gradient = geo.g / geometric_variance + outline.g / silhouette_variance;
+    double scaled_norm = 0.0;
+    X = MovedAbout(X, PseudoInverseStep(information, gradient, m.scale, &scaled_norm), c_Cw);
+    if (scaled_norm < 1e-5) break;  // 10 µm, or 10 µm of the object's radius.
+  }
+  const internal::SilhouetteNormalEquations outline =
+      internal::SilhouetteEquations(m.silhouette.contour_CwB(), live_silhouette, live.intrinsics, X,
+                                    X * m.centroid_CwB, o.silhouette_huber_px);
+  const double inliers =
+      outline.num_points > 0 ? static_cast<double>(outline.num_inliers) / outline.num_points : 0.0;
+  char note[160];
+  if (outline.num_points < o.silhouette_min_points || inliers < o.silhouette_min_inlier_fraction ||
+      outline.rms_px > o.silhouette_max_rms_px) {
+    std::snprintf(note, sizeof(note),
+                  "outline refused: %d of %d points within %.0f px, RMS %.1f px (needs %.0f %%, "
+                  "%.1f px)",
+                  outline.num_inliers, outline.num_points, 3.0 * o.silhouette_huber_px,
+                  outline.rms_px, 100.0 * o.silhouette_min_inlier_fraction,
+                  o.silhouette_max_rms_px);
+    fit.note = note;
+    return fit;  // X_icp, and no outline equations.
+  }
+  std::snprintf(note, sizeof(note), "outline %d points, RMS %.1f px", outline.num_points,
+                outline.rms_px);
+  fit.note = note;
+  fit.X = X;
+  fit.silhouette = outline;
+  return fit;
+}
+
 }  // namespace
 
 const char* ToString(WristGeometryStatus status) {
@@ -336,80 +435,18 @@ WristGeometryEstimate WristGeometryEstimator::Estimate(const camera::RgbdFrame& 
     Pose X = X_icp;
     Vector6d scale;
     scale << 1.0, 1.0, 1.0, radius_m_, radius_m_, radius_m_;
-    const double geometric_variance = o.correlation_factor * o.min_sigma_m * o.min_sigma_m;
     internal::SilhouetteNormalEquations silhouette;
     std::string silhouette_note;
     if (o.use_silhouette && silhouette_ &&
         static_cast<int>(silhouette_->contour_CwB().size()) >= o.silhouette_min_points) {
-      Eigen::AlignedBox3d predicted;
-      for (const Eigen::Vector3d& p : p_CwB_coarse_) predicted.extend(X_icp * p);
-      const internal::LiveSilhouette live_silhouette = silhouette_->Observe(
-          live, ProjectedBox(live.intrinsics, predicted, o.min_depth_m, o.silhouette_margin_px),
-          o.silhouette_min_points);
-      if (live_silhouette.empty()) {
-        silhouette_note = "no object-coloured region in view";
-      } else {
-        // Gauss-Newton on both terms, from the ICP's solution: the shape holds what it
-        // observes, the outline pulls the rest.
-        for (int iteration = 0; iteration < o.silhouette_iterations; ++iteration) {
-          const Eigen::Vector3d c_Cw = X * centroid_CwB_;
-          const GeometricEquations geo =
-              Geometric(p_CwB_, *fine, tree, X, c_Cw, o.fine_correspondence_m);
-          silhouette =
-              internal::SilhouetteEquations(silhouette_->contour_CwB(), live_silhouette,
-                                            live.intrinsics, X, c_Cw, o.silhouette_huber_px);
-          if (silhouette.num_points == 0) break;
-          const double silhouette_variance =
-              o.silhouette_correlation_factor *
-              std::pow(o.silhouette_sigma_px * silhouette.metres_per_px, 2);
-          const Matrix6d information =
-              geo.H / geometric_variance + silhouette.H / silhouette_variance;
-          const Vector6d gradient = geo.g / geometric_variance + silhouette.g / silhouette_variance;
-          // Pseudo-inverse: a direction neither term observes (a cylinder's turn about its axis)
-          // takes no step.
-          const Matrix6d S_inv = scale.cwiseInverse().asDiagonal();
-          const Eigen::SelfAdjointEigenSolver<Matrix6d> eig(S_inv * information * S_inv);
-          const double floor = 1e-9 * std::max(1e-300, eig.eigenvalues().maxCoeff());
-          Vector6d step_scaled = Vector6d::Zero();
-          const Vector6d b = -(S_inv * gradient);
-          for (int k = 0; k < 6; ++k) {
-            const double lambda = eig.eigenvalues()(k);
-            if (lambda > floor) {
-              step_scaled +=
-                  eig.eigenvectors().col(k) * (eig.eigenvectors().col(k).dot(b) / lambda);
-            }
-          }
-          const Vector6d step = S_inv * step_scaled;
-          X = MovedAbout(X, step, c_Cw);
-          if (step_scaled.norm() < 1e-5) break;  // 10 µm, or 10 µm of the object's radius.
-        }
-        silhouette = internal::SilhouetteEquations(silhouette_->contour_CwB(), live_silhouette,
-                                                   live.intrinsics, X, X * centroid_CwB_,
-                                                   o.silhouette_huber_px);
-        const double inliers =
-            silhouette.num_points > 0
-                ? static_cast<double>(silhouette.num_inliers) / silhouette.num_points
-                : 0.0;
-        char note[160];
-        if (silhouette.num_points < o.silhouette_min_points ||
-            inliers < o.silhouette_min_inlier_fraction ||
-            silhouette.rms_px > o.silhouette_max_rms_px) {
-          std::snprintf(note, sizeof(note),
-                        "outline refused: %d of %d points within %.0f px, RMS %.1f px (needs "
-                        "%.0f %%, %.1f px)",
-                        silhouette.num_inliers, silhouette.num_points, 3.0 * o.silhouette_huber_px,
-                        silhouette.rms_px, 100.0 * o.silhouette_min_inlier_fraction,
-                        o.silhouette_max_rms_px);
-          silhouette_note = note;
-          silhouette = internal::SilhouetteNormalEquations();
-          X = X_icp;
-        } else {
-          std::snprintf(note, sizeof(note), "outline %d points, RMS %.1f px", silhouette.num_points,
-                        silhouette.rms_px);
-          silhouette_note = note;
-          out.silhouette_points = silhouette.num_points;
-          out.silhouette_rms_px = silhouette.rms_px;
-        }
+      const OutlineFit fit = FitWithOutline(
+          {p_CwB_, p_CwB_coarse_, centroid_CwB_, scale, *silhouette_, o}, live, *fine, tree, X_icp);
+      X = fit.X;
+      silhouette = fit.silhouette;
+      silhouette_note = fit.note;
+      if (fit.silhouette.num_points > 0) {
+        out.silhouette_points = fit.silhouette.num_points;
+        out.silhouette_rms_px = fit.silhouette.rms_px;
       }
     }
 
