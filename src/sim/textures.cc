@@ -201,7 +201,8 @@ bool LooksTheSameWhateverTheSeed(const TextureSpec& spec) {
 }
 
 cv::Vec3d LookalikeColour(const cv::Vec3d& rgb) {
-  // HSV by hand (OpenCV's 8-bit conversion would round the hue to 2 degrees).
+  // HSV by hand: cv::cvtColor converts 8-bit or float32 images only, and the colours here are
+  // doubles that the tests compare to 1e-12.
   const double v = std::max({rgb[0], rgb[1], rgb[2]});
   const double lo = std::min({rgb[0], rgb[1], rgb[2]});
   const double chroma = v - lo;
