@@ -253,7 +253,7 @@ void RunFrames(const FramesArgs& args) {
 
   std::optional<tasks::TaskSpec> task;
   if (!args.task.empty() || !args.task_file.empty()) {
-    task = tasks::LoadTask(args.task.empty() ? args.task_file : args.task);
+    task = args.task.empty() ? tasks::LoadTaskFile(args.task_file) : tasks::LoadTask(args.task);
   }
   sim::WorldOptions world_options = configured.world;
   world_options.sensor_noise = false;

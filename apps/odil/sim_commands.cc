@@ -7,9 +7,11 @@
 #include <chrono>
 #include <cstdio>
 #include <fstream>
+#include <optional>
 
 #include "cli_checks.h"
 #include "commands.h"
+#include "interrupt_guard.h"
 #include "odil/camera/image_io.h"
 #include "odil/config/output_dir.h"
 #include "odil/sim/world.h"
@@ -39,6 +41,14 @@ void WriteJson(const std::string& path, const json& j) {
 
 void RunRender(const RenderArgs& args) {
   const auto t0 = std::chrono::steady_clock::now();
+  // Before the output folder is locked and staged: a Ctrl-C or SIGTERM ends the command at the
+  // next check with both removed (OutputDir's destructor), nothing written.
+  const InterruptGuard interrupt;
+  auto stop_if_interrupted = [&] {
+    if (interrupt.interrupted()) {
+      throw std::runtime_error("sim render interrupted (Ctrl-C or SIGTERM); nothing written");
+    }
+  };
   // The config file's world section (noise, calibration error, rendering, physics), if given.
   trial::TrialOptions effective = LoadConfigOrDefaults(args.config);
   sim::SceneDescription scene = sim::LoadScene(args.scene);
@@ -46,7 +56,17 @@ void RunRender(const RenderArgs& args) {
   sim::WorldOptions& options = effective.world;
   options.seed = args.seed;
   if (args.no_noise) options.sensor_noise = false;
-  sim::World world(robot::DefaultRobotDescription(), scene, options);
+  options.stop = &InterruptGuard::flag();  // Honoured between the parts of the construction.
+  std::fprintf(stderr, "odil sim render: building scene '%s' (Ctrl-C stops, nothing is written)\n",
+               scene.name.c_str());
+  std::optional<sim::World> built;
+  try {
+    built.emplace(robot::DefaultRobotDescription(), scene, options);
+  } catch (const sim::WorldBuildInterrupted&) {
+    stop_if_interrupted();
+    throw;
+  }
+  sim::World& world = *built;
   world.Advance(0.2);  // Let objects settle on the table.
 
   json cameras = json::array();
@@ -54,6 +74,7 @@ void RunRender(const RenderArgs& args) {
   for (int i = 0; i < world.num_cameras(); ++i) {
     const std::string prefix =
         world.camera_mount(i) == robot::CameraMount::kEyeToHand ? "global" : "wrist";
+    stop_if_interrupted();
     sim::Capture capture = world.CaptureCamera(i, /*with_labels=*/true);
     camera::WriteRgbPng(out.Path(prefix + "_rgb.png"), capture.frame.rgb);
     camera::WriteDepthPng(out.Path(prefix + "_depth.png"), capture.frame.depth_m, 1000.0);
@@ -109,6 +130,7 @@ void RunRender(const RenderArgs& args) {
              {"cameras", truth_cameras},
              {"objects", objects}});
   WriteConfigYaml(out, effective);
+  stop_if_interrupted();
   out.Commit();
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

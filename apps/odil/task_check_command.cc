@@ -91,6 +91,37 @@ std::string BottleneckContacts(const tasks::TaskSpec& task, tasks::TestPlacement
   return text;
 }
 
+/// Where the adaptation failed, for the task's author: the arm, the primitive and, for a
+/// stabilize or rearrange, which key pose (the one whose target, moved by dX_RO where it is in
+/// the object's frame, is the target that failed), with the demo time: "(left arm, stabilize key
+/// pose 2 of 3, demo t = 4.1 s)". "" if the adaptation named no time.
+std::string WhereAdaptFailed(const coordination::TaskPlan& plan,
+                             const coordination::AdaptResult& adapted, const Pose& dX_RO) {
+  const double t_s = adapted.failed_demo_time_s;
+  if (!std::isfinite(t_s)) return "";
+  std::string where = std::string(" (") + robot::ToString(adapted.failed_arm) + " arm";
+  for (const coordination::Primitive& p : plan.primitives[robot::Index(adapted.failed_arm)]) {
+    constexpr double kSameTimeS = 1e-9;
+    if (t_s < p.t_begin_s - kSameTimeS || t_s > p.t_end_s + kSameTimeS) continue;
+    where += std::string(", ") + coordination::ToString(p.kind);
+    for (std::size_t k = 0; k < p.key_poses.size(); ++k) {
+      const coordination::KeyPose& key = p.key_poses[k];
+      const Pose X_RE_target =
+          key.frame == coordination::KeyPoseFrame::kObject ? dX_RO * key.X_RE : key.X_RE;
+      constexpr double kSamePoseM = 1e-6, kSamePoseRad = 1e-6;
+      if (geometry::TranslationDistance(X_RE_target, adapted.failed_X_RE) < kSamePoseM &&
+          geometry::RotationDistance(X_RE_target, adapted.failed_X_RE) < kSamePoseRad) {
+        where += " key pose " + std::to_string(k + 1) + " of " + std::to_string(p.key_poses.size());
+        break;
+      }
+    }
+    break;
+  }
+  char time[48];
+  std::snprintf(time, sizeof(time), ", demo t = %.1f s)", t_s);
+  return where + time;
+}
+
 struct PlacementVerdict {
   std::string servo;         ///< "ok" or why the servo arm cannot be at the test bottleneck.
   std::string adapt;         ///< "ok" or the adaptation's status and where it failed.
@@ -120,16 +151,9 @@ PlacementVerdict CheckPlacement(const tasks::TaskSpec& task, const demo::Demonst
     current.position_rad[robot::Index(arm)] = ik.q;
     const coordination::AdaptResult adapted =
         coordination::Adapt(demo.plan, demo.trajectory, dX_RO, current, context, configured.adapt);
-    if (adapted.ok()) {
-      v.adapt = "ok";
-    } else {
-      char where[96] = "";
-      if (std::isfinite(adapted.failed_demo_time_s)) {
-        std::snprintf(where, sizeof(where), " (%s arm, demo t = %.1f s)",
-                      robot::ToString(adapted.failed_arm), adapted.failed_demo_time_s);
-      }
-      v.adapt = std::string(coordination::ToString(adapted.status)) + where;
-    }
+    v.adapt = adapted.ok() ? "ok"
+                           : std::string(coordination::ToString(adapted.status)) +
+                                 WhereAdaptFailed(demo.plan, adapted, dX_RO);
   } else {
     v.adapt = "-";
   }
@@ -156,7 +180,8 @@ void RunTaskCheck(const CheckArgs& args) {
   bool failed = false;
 
   // 1. Parse.
-  const tasks::TaskSpec task = tasks::LoadTask(args.task.empty() ? args.task_file : args.task);
+  const tasks::TaskSpec task =
+      args.task.empty() ? tasks::LoadTaskFile(args.task_file) : tasks::LoadTask(args.task);
   std::string holds;
   for (const tasks::HeldObject& h : task.holds) {
     holds += (holds.empty() ? "" : ", ") + h.object + " (" + robot::ToString(h.arm) + ")";
@@ -271,6 +296,7 @@ void RegisterTaskCheckCommand(CLI::App& app) {
       ->check(CLI::Range(0, 1000))
       ->capture_default_str();
   cmd->add_option("--first-seed", args->first_seed, "Seed of the first placement")
+      ->check(SeedCheck())
       ->capture_default_str();
   cmd->add_option("--demo-seeds", args->demo_seeds, "World seeds the demonstrator runs on")
       ->check(CLI::Range(1, 100))

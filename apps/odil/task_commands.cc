@@ -13,6 +13,7 @@
 
 #include "cli_checks.h"
 #include "commands.h"
+#include "interrupt_guard.h"
 #include "odil/camera/image_io.h"
 #include "odil/config/output_dir.h"
 #include "odil/demo/demonstration.h"
@@ -32,38 +33,6 @@ namespace odil::app {
 namespace {
 
 using nlohmann::json;
-
-std::atomic<bool> g_stop{false};
-
-extern "C" void OnInterrupt(int /*signal*/) { g_stop.store(true); }
-
-/// Ctrl-C (SIGINT) and SIGTERM (what `kill`, a scheduler or a closing terminal sends) stop the
-/// command cleanly at the next control period (robot stopped, results flushed and marked
-/// incomplete) instead of killing the process with half-written files; a second one kills it
-/// (SA_RESETHAND: the default action is back after the first).
-class InterruptGuard {
- public:
-  InterruptGuard() {
-    g_stop.store(false);
-    struct sigaction action {};
-    action.sa_handler = OnInterrupt;
-    sigemptyset(&action.sa_mask);
-    action.sa_flags = SA_RESETHAND;
-    sigaction(SIGINT, &action, &previous_int_);
-    sigaction(SIGTERM, &action, &previous_term_);
-  }
-  ~InterruptGuard() {
-    sigaction(SIGINT, &previous_int_, nullptr);
-    sigaction(SIGTERM, &previous_term_, nullptr);
-  }
-  InterruptGuard(const InterruptGuard&) = delete;
-  InterruptGuard& operator=(const InterruptGuard&) = delete;
-  bool interrupted() const { return g_stop.load(); }
-
- private:
-  struct sigaction previous_int_ {};
-  struct sigaction previous_term_ {};
-};
 
 ProgressLine::Level LevelOf(bool quiet, bool verbose) {
   return quiet ? ProgressLine::kQuiet : verbose ? ProgressLine::kVerbose : ProgressLine::kNormal;
@@ -187,7 +156,8 @@ void RunDemo(const DemoArgs& args) {
   // From the start: a Ctrl-C while the world is built must not kill the process with the lock
   // and the staging folder left behind (it is honoured at the next check below).
   InterruptGuard interrupt;
-  const tasks::TaskSpec task = tasks::LoadTask(args.task.empty() ? args.task_file : args.task);
+  const tasks::TaskSpec task =
+      args.task.empty() ? tasks::LoadTaskFile(args.task_file) : tasks::LoadTask(args.task);
   const trial::TrialOptions configured = LoadConfigOrDefaults(args.config);
   auto stop_if_interrupted = [&](const char* when) {
     if (interrupt.interrupted()) {
@@ -205,11 +175,19 @@ void RunDemo(const DemoArgs& args) {
   // must not share the demonstration's calibration-error draws (docs/config.md).
   sim::WorldOptions world_options = configured.world;
   world_options.seed = args.seed;
-  std::unique_ptr<sim::World> world = tasks::MakeWorld(task, world_options);
+  world_options.stop =
+      &InterruptGuard::flag();  // Honoured between the parts of the world's construction.
+  std::unique_ptr<sim::World> world;
+  try {
+    world = tasks::MakeWorld(task, world_options);
+  } catch (const sim::WorldBuildInterrupted&) {
+    stop_if_interrupted("while the world was built");
+    throw;  // Unreachable: only a set flag throws it.
+  }
   stop_if_interrupted("while the world was built");
   tasks::DemonstratorOptions options;
   options.seed = args.seed;
-  options.stop = &g_stop;
+  options.stop = &InterruptGuard::flag();
   // The task's success predicate is evaluated on the demonstration itself, after checking that
   // the simulation held and the arms kept apart (issue 23: a user's own task must say whether
   // its demo did the task before any trial is run). `odil task check` runs the same checks.
@@ -286,7 +264,8 @@ void RunRun(const RunArgs& args) {
   // file is read first so that a bad key fails at once.
   trial::TrialOptions options = LoadConfigOrDefaults(args.config);
   const demo::Demonstration demo = demo::LoadDemonstration(args.demo);
-  const tasks::TaskSpec task = tasks::LoadTask(args.task_file.empty() ? demo.task : args.task_file);
+  const tasks::TaskSpec task =
+      args.task_file.empty() ? tasks::LoadTask(demo.task) : tasks::LoadTaskFile(args.task_file);
   if (args.seed_given) options.seed = args.seed;
   if (args.condition_given) options.condition = tasks::ConditionFromString(args.condition);
   if (args.method_given) options.method = trial::MethodFromString(args.method);
@@ -298,7 +277,7 @@ void RunRun(const RunArgs& args) {
     options.record_dir = out.Path("recording");
     options.record_demo_path = std::filesystem::absolute(args.demo).string();
   }
-  options.stop = &g_stop;
+  options.stop = &InterruptGuard::flag();
   RunStatus status(progress);
   options.on_status = [&status](const trial::TrialStatus& s) { status(s); };
   progress("run " + task.name + " with " + trial::ToString(options.method) + ", condition " +

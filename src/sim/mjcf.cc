@@ -229,7 +229,13 @@ ContactCapacity ContactCapacityFor(int geoms) {
 }
 
 GeneratedModel GenerateWorldMjcf(const robot::RobotDescription& robot,
-                                 const SceneDescription& scene, const MjcfOptions& opt) {
+                                 const SceneDescription& scene, const MjcfOptions& opt,
+                                 const std::atomic<bool>* stop) {
+  // A material takes up to ~0.1 s (its texture drawn, noised and encoded): the check between
+  // two keeps a stop's wait well under a second.
+  auto stop_if_asked = [stop] {
+    if (stop != nullptr && stop->load()) throw WorldBuildInterrupted();
+  };
   GeneratedModel out;
   int offwidth = 640, offheight = 480;
   for (const CameraGeometry& c : opt.cameras) {
@@ -313,6 +319,7 @@ GeneratedModel GenerateWorldMjcf(const robot::RobotDescription& robot,
     const std::optional<cv::Vec3d> plain_rgb =
         inst.plain ? std::optional<cv::Vec3d>(PlainColour(inst)) : std::nullopt;
     for (const MaterialSpec& m : inst.object.materials) {
+      stop_if_asked();
       AddMaterial(m, inst.name + "/" + m.name, inst.texture_seed_offset, inst.recoloured, assets,
                   out, plain_rgb);
     }

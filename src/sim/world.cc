@@ -218,7 +218,18 @@ World::World(robot::RobotDescription robot, SceneDescription scene, WorldOptions
   }
   mjcf.offscreen_samples = options_.render.msaa_samples;
   mjcf.arm_collisions = options_.reality.hands.arm_collisions;
-  model_ = LoadFromMemory(GenerateWorldMjcf(robot_, scene_, mjcf));
+  // The textures and MuJoCo's compiler take a second or more each on a large scene: a stop is
+  // honoured between them (and between the materials). The destructor does not run for a
+  // constructor that throws, so the compiled model is freed here.
+  const auto asked_to_stop = [this] { return options_.stop != nullptr && options_.stop->load(); };
+  const GeneratedModel generated = GenerateWorldMjcf(robot_, scene_, mjcf, options_.stop);
+  if (asked_to_stop()) throw WorldBuildInterrupted();
+  model_ = LoadFromMemory(generated);
+  if (asked_to_stop()) {
+    mj_deleteModel(model_);
+    model_ = nullptr;
+    throw WorldBuildInterrupted();
+  }
   data_ = mj_makeData(model_);
   scratch_ = mj_makeData(model_);
 

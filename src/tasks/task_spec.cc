@@ -296,6 +296,10 @@ TaskSpec LoadTask(const std::string& name_or_path) {
                         "' (built-in tasks: " + known + "; or give a path to a task .yaml file)");
     }
   }
+  return LoadTaskFile(path);
+}
+
+TaskSpec LoadTaskFile(const std::string& path) {
   config::RequireRegularFile(path, "task file");
   std::ifstream in(path);
   if (!in) throw ConfigError(path + ": task file not found or unreadable");

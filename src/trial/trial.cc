@@ -312,12 +312,28 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
   result.seed = options.seed;
 
   // --- Set-up (ground truth allowed: this is the experimenter placing things) -------------
+  // The set-up takes seconds (the world, the servo's demo-side features): a stop asked for
+  // meanwhile is honoured between its parts, not only once the servo runs.
+  auto interrupted_in_setup = [&](const char* when) {
+    if (options.stop == nullptr || !options.stop->load()) return false;
+    result.interrupted = true;
+    result.failure_stage = "setup";
+    result.failure_reason = std::string("interrupted ") + when;
+    result.wall_s = SecondsSince(wall_start);
+    return true;
+  };
   sim::WorldOptions world_options = options.world;
   world_options.seed = options.seed;
+  world_options.stop = options.stop;  // The World's construction honours it between its parts.
   result.placement = tasks::SampleTestPlacement(task, options.condition, options.seed);
   Pose X_RO_demo;  // The task object as the demo's world had it.
-  std::unique_ptr<sim::World> world =
-      tasks::MakeTestWorld(task, &result.placement, world_options, &X_RO_demo);
+  std::unique_ptr<sim::World> world;
+  try {
+    world = tasks::MakeTestWorld(task, &result.placement, world_options, &X_RO_demo);
+  } catch (const sim::WorldBuildInterrupted&) {
+    interrupted_in_setup("while the world was built");
+    return result;
+  }
   // Before anything moves: another robot or camera than the demo's is a bad input.
   if (!demo.sim_lab.empty() && demo.sim_lab != world->LabDescription()) {
     throw config::ConfigError(
@@ -328,17 +344,7 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
         "the demo's (its config.yaml), or record a new demo");
   }
   CheckCamerasMatchDemo(demo, *world);
-  // The set-up takes seconds (the world, the servo's demo-side features): a stop asked for
-  // meanwhile is honoured between its parts, not only once the servo runs.
-  auto interrupted_in_setup = [&] {
-    if (options.stop == nullptr || !options.stop->load()) return false;
-    result.interrupted = true;
-    result.failure_stage = "setup";
-    result.failure_reason = "interrupted";
-    result.wall_s = SecondsSince(wall_start);
-    return true;
-  };
-  if (interrupted_in_setup()) return result;
+  if (interrupted_in_setup("after the world was built")) return result;
   const Pose X_RO_test = world->ObjectPose(task.task_object);
   // Where the objects lay before the trial (conditions with `relative_to: start`).
   const tasks::StartPoses start_poses = tasks::RecordStartPoses(*world, task.success);
@@ -356,6 +362,29 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
     return true;
   };
   if (dropped()) return result;
+  // A broken simulation is not a result of the method (issue 20: every MuJoCo warning fails
+  // the trial with cause physics, never as a servo or task failure). The arms touching each
+  // other is a failure of its own (issue 20), not a task failure. Both end the trial at once
+  // (a real robot halts on a collision; a broken simulation has nothing left to measure):
+  // checked after the set-up and every control period of the servo and the replay.
+  const auto simulation_broke = [&] {
+    return !world->physics_problem().empty() || !world->arm_collision().empty();
+  };
+  auto physics_failed = [&] {
+    if (!world->physics_problem().empty()) {
+      result.failure_stage = "physics";
+      result.failure_reason = world->physics_problem();
+    } else if (!world->arm_collision().empty()) {
+      result.failure_stage = "collision";
+      result.failure_reason = world->arm_collision();
+    } else {
+      return false;
+    }
+    say(result.failure_stage + " failed: " + result.failure_reason);
+    result.wall_s = SecondsSince(wall_start);
+    return true;
+  };
+  if (physics_failed()) return result;
   const robot::Arm arm = task.servo_arm;
   // Where the TCP truly was at the demo's bottleneck: demo.X_RB is the controller's forward
   // kinematics of the readings, which the robot's kinematic errors (reality.robot) put off by
@@ -392,7 +421,7 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
     result.wall_s = SecondsSince(wall_start);
     return result;
   }
-  if (interrupted_in_setup()) return result;
+  if (interrupted_in_setup("while the servo was made")) return result;
   sim::SimRobot robot(world.get());
   sim::SimCamera global(world.get(), kGlobalCamera);
   sim::SimCamera wrist(world.get(), kWristCamera);
@@ -413,7 +442,7 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
     servo_wrist = recording_wrist.get();
   }
   servo::ServoRunOptions run_options;
-  // The servo stops on the user's stop or on a dropped object (set in on_step below).
+  // The servo stops on the user's stop, a dropped object or a broken simulation (on_step).
   std::atomic<bool> stop_servo{false};
   run_options.stop = &stop_servo;
   servo::Stage last_stage = servo::Stage::kFailed;
@@ -423,7 +452,7 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
   double last_wrist_t_s = std::numeric_limits<double>::quiet_NaN();
   run_options.on_step = [&](const servo::StepRecord& record, const camera::RgbdFrame* g,
                             const camera::RgbdFrame* w) {
-    if (!hold_watch.Check(*world, "during the servo").empty() ||
+    if (!hold_watch.Check(*world, "during the servo").empty() || simulation_broke() ||
         (options.stop != nullptr && options.stop->load())) {
       stop_servo.store(true);
     }
@@ -489,24 +518,6 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
   if (!last_wrist.empty()) {
     result.key_frames.push_back({"wrist_final", last_wrist.clone(), last_wrist_pairs});
   }
-  // A broken simulation is not a result of the method (issue 20: every MuJoCo warning fails
-  // the trial with cause physics, never as a servo or task failure). Checked after the servo
-  // and after the replay.
-  // The arms touching each other is a failure of its own (issue 20), not a task failure.
-  auto physics_failed = [&] {
-    if (!world->physics_problem().empty()) {
-      result.failure_stage = "physics";
-      result.failure_reason = world->physics_problem();
-    } else if (!world->arm_collision().empty()) {
-      result.failure_stage = "collision";
-      result.failure_reason = world->arm_collision();
-    } else {
-      return false;
-    }
-    say(result.failure_stage + " failed: " + result.failure_reason);
-    result.wall_s = SecondsSince(wall_start);
-    return true;
-  };
   if (physics_failed() || dropped()) return result;
   if (result.servo.failure_reason == "interrupted") {
     result.interrupted = true;
@@ -544,12 +555,13 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
       std::to_string(adapted.trajectory.duration_s()).substr(0, 4) + " s)");
   // With a video asked for, the replay is in it too: both cameras every fifth period (0.5 s at
   // 10 Hz), rendered only then (the controller needs no images while it replays).
-  // The replay stops on the user's stop or on a dropped object, checked every period.
+  // The replay stops on the user's stop, a dropped object or a broken simulation, checked
+  // every period.
   std::atomic<bool> stop_replay{false};
   const double servo_end_s = result.video.empty() ? 0.0 : result.video.back().t_s;
   int period = 0;
   const std::function<void(double)> on_period = [&](double t_s) {
-    if (!hold_watch.Check(*world, "during the replay").empty() ||
+    if (!hold_watch.Check(*world, "during the replay").empty() || simulation_broke() ||
         (options.stop != nullptr && options.stop->load())) {
       stop_replay.store(true);
     }

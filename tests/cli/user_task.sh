@@ -37,7 +37,8 @@ grep -q "NOT achieved" "$WORK/d3.log" || fail "--keep-failed did not say the pre
 grep -q "task predicate on the demo: achieved" "$WORK/demo.log" || fail "the good demo's verdict is missing"
 
 # The fourth paradigm (issue 23): docs/examples/tidy_blocks, Rearrange-Rearrange. Both arms pick
-# (key poses in the objects' frame, moved by dX_RO) and place in R, one after the other.
+# (key poses in the objects' frame, moved by dX_RO) and place in R, one after the other; then the
+# left arm's act (it takes the cube again) is replayed in joint space.
 TIDY="$(cd "$(dirname "$0")/../../docs/examples/tidy_blocks" && pwd)/tidy_blocks.yaml"
 "$ODIL" demo --task-file "$TIDY" --out "$WORK/tidy_demo" --quiet > "$WORK/tidy_demo.log"
 grep -q "paradigm: rearrange-rearrange" "$WORK/tidy_demo/demo.yaml" || fail "the demo is not rearrange-rearrange"
@@ -59,7 +60,11 @@ ends = {arm: max(p['t_end_s'] for p in phases if p['arm'] == arm and p['primitiv
 begins = {arm: min(p['t_begin_s'] for p in phases if p['arm'] == arm and p['primitive'] == 'rearrange') for arm in ('left', 'right')}
 first, second = sorted(('left', 'right'), key=lambda a: begins[a])
 assert ends[first] <= begins[second] + 1e-9, (begins, ends)
-print('rearrange-rearrange ok: servo %.2f mm, %s then %s' % (r['servo']['final_error_mm'], first, second))
+# Then the left arm's act, replayed in joint space, after both rearranges.
+replays = [p for p in phases if p['primitive'] == 'act' and p['description'].startswith('joint-space replay')]
+assert [p['arm'] for p in replays] == ['left'], [p['description'] for p in phases]
+assert replays[0]['t_begin_s'] >= max(ends.values()) - 1e-9, (replays[0], ends)
+print('rearrange-rearrange ok: servo %.2f mm, %s then %s, then the left act replayed in joint space' % (r['servo']['final_error_mm'], first, second))
 PY
 
 # odil task check (issue 23): the user's task passes; the one asking for 50 cm fails at the

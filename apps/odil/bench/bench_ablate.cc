@@ -7,11 +7,13 @@
 // Each variant's benchmark is a child process (`odil bench tasks`, which runs its trials in
 // processes of their own), one after the other; re-running the same command resumes each.
 
+#include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
 
 #include <nlohmann/json.hpp>
 
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -138,19 +140,45 @@ std::vector<Variant> Variants(const BenchAblateArgs& args, const trial::TrialOpt
   return variants;
 }
 
+// The running `bench tasks` child, for the handler below (0: none).
+std::atomic<pid_t> g_child_pid{0};
+std::atomic<bool> g_ablate_stopped{false};
+// A SIGINT or SIGTERM sent to this process alone is passed on to the child, which stops its
+// trials and ends, resumable; a terminal's Ctrl-C reaches the child itself as well.
+extern "C" void OnAblateInterrupt(int) {
+  g_ablate_stopped.store(true);
+  const pid_t pid = g_child_pid.load();
+  if (pid > 0) kill(pid, SIGTERM);
+}
+
 // Runs `odil bench tasks ARGS` and waits; returns its exit status (128 + signal if killed).
+// A stop asked for meanwhile is passed on to it.
 int RunChild(const std::vector<std::string>& args) {
   const std::string exe = fs::read_symlink("/proc/self/exe").string();
   std::vector<char*> argv;
   for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
   argv.push_back(nullptr);
+  struct sigaction action {};
+  action.sa_handler = OnAblateInterrupt;
+  sigemptyset(&action.sa_mask);
+  struct sigaction previous_int {
+  }, previous_term{};
+  sigaction(SIGINT, &action, &previous_int);
+  sigaction(SIGTERM, &action, &previous_term);
   pid_t pid = 0;
   if (posix_spawn(&pid, exe.c_str(), nullptr, nullptr, argv.data(), environ) != 0) {
+    sigaction(SIGINT, &previous_int, nullptr);
+    sigaction(SIGTERM, &previous_term, nullptr);
     throw std::runtime_error("cannot start " + exe);
   }
+  g_child_pid.store(pid);
+  if (g_ablate_stopped.load()) kill(pid, SIGTERM);  // A stop that came before it started.
   int status = 0;
   while (waitpid(pid, &status, 0) < 0) {
   }
+  g_child_pid.store(0);
+  sigaction(SIGINT, &previous_int, nullptr);
+  sigaction(SIGTERM, &previous_term, nullptr);
   if (WIFSIGNALED(status)) return 128 + WTERMSIG(status);
   return WEXITSTATUS(status);
 }
@@ -265,6 +293,10 @@ void RunBenchAblate(const BenchAblateArgs& args) {
     log.Line("variant " + std::to_string(i + 1) + "/" + std::to_string(variants.size()) + ": " +
              v.label);
     const int rc = RunChild(child);
+    if (g_ablate_stopped.load()) {
+      throw std::runtime_error("interrupted (Ctrl-C or SIGTERM) in variant '" + v.name +
+                               "'; run the same command again to resume");
+    }
     if (rc != 0) {
       throw std::runtime_error("the benchmark of variant '" + v.name + "' stopped (exit " +
                                std::to_string(rc) +

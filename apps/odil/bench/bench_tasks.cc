@@ -17,6 +17,7 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -335,7 +336,32 @@ void RunOneTrial(const BenchTasksArgs& args) {
 // --- The scheduler ----------------------------------------------------------------------------
 
 std::atomic<bool> g_interrupted{false};
-extern "C" void OnBenchInterrupt(int) { g_interrupted.store(true); }
+// The running trials' processes, for the handler: a SIGINT or SIGTERM sent to this process
+// alone (a scheduler's `kill PID`, not a terminal's Ctrl-C, which reaches the whole group) is
+// passed on to them, so that they stop at once instead of running to their end. One slot per
+// job (--jobs is at most kMaxJobs); 0 is a free slot. Lock-free atomics: kill() and atomic
+// loads are what a signal handler may use.
+constexpr int kMaxJobs = 256;
+std::array<std::atomic<pid_t>, kMaxJobs> g_trial_pids{};
+extern "C" void OnBenchInterrupt(int) {
+  g_interrupted.store(true);
+  for (std::atomic<pid_t>& slot : g_trial_pids) {
+    const pid_t pid = slot.load();
+    if (pid > 0) kill(pid, SIGTERM);
+  }
+}
+void KeepTrialPid(pid_t pid) {
+  for (std::atomic<pid_t>& slot : g_trial_pids) {
+    pid_t free = 0;
+    if (slot.compare_exchange_strong(free, pid)) return;
+  }
+}
+void ForgetTrialPid(pid_t pid) {
+  for (std::atomic<pid_t>& slot : g_trial_pids) {
+    pid_t mine = pid;
+    if (slot.compare_exchange_strong(mine, 0)) return;
+  }
+}
 
 struct Child {
   pid_t pid = -1;
@@ -438,14 +464,19 @@ ScheduleStats RunTrials(const fs::path& out, const std::vector<TrialId>& pending
   while (next < pending.size() || !running.empty()) {
     while (!g_interrupted.load() && next < pending.size() && static_cast<int>(running.size()) < jobs) {
       const TrialId& id = pending[next++];
-      running[SpawnTrial(out, id, verbose, threads_per_child)] = {-1, id, Clock::now()};
+      const pid_t pid = SpawnTrial(out, id, verbose, threads_per_child);
+      KeepTrialPid(pid);
+      // A stop that came while it was being started found no slot for it.
+      if (g_interrupted.load()) kill(pid, SIGTERM);
+      running[pid] = {-1, id, Clock::now()};
     }
     int status = 0;
     const pid_t pid = waitpid(-1, &status, 0);
     if (pid < 0) {
-      if (errno == EINTR) continue;  // Ctrl-C: stop launching, wait for the running ones.
+      if (errno == EINTR) continue;  // A stop: launch no more, wait for the stopped ones.
       break;
     }
+    ForgetTrialPid(pid);
     auto it = running.find(pid);
     if (it == running.end()) continue;
     const Child child = it->second;
@@ -931,7 +962,7 @@ void RegisterBenchTasks(CLI::App& bench) {
         ->check(SeedCheck());
     cmd->add_option("--jobs", args->jobs,
                     "Trials run in parallel processes, 1-256 (default: the number of cores)")
-        ->check(CLI::Range(1, 256));
+        ->check(CLI::Range(1, kMaxJobs));
     cmd->add_option("--objects", args->objects,
                     "printed (the objects' own print) or plain: the task objects and their "
                     "look-alikes in one colour, no print (world.plain_task_objects, issue 21)")

@@ -10,7 +10,9 @@
 //   sites   "<arm>/tcp" (the EE frame E), cameras "<camera name>" (MuJoCo convention)
 //   actuators "<arm>/j1".."<arm>/j7", "<arm>/finger_a|b"
 
+#include <atomic>
 #include <map>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -90,8 +92,20 @@ ContactCapacity ContactCapacityFor(int geoms);
 /// else the generated model's line.
 std::string CompileErrorMessage(const GeneratedModel& model, const std::string& mujoco_error);
 
+/// What GenerateWorldMjcf and the World's constructor throw when their `stop` flag is set (a
+/// Ctrl-C or SIGTERM). Building a world takes seconds (textures, MuJoCo's compiler) and a stop
+/// must be honoured within one (issue 23), so the flag is read between the parts: each
+/// material, the compiler, the allocation of the data.
+class WorldBuildInterrupted : public std::runtime_error {
+ public:
+  WorldBuildInterrupted() : std::runtime_error("interrupted while the world was built") {}
+};
+
+/// The MJCF of the robot and the scene, with the textures it refers to. `stop`, if given and
+/// set, ends it between two materials with WorldBuildInterrupted.
 GeneratedModel GenerateWorldMjcf(const robot::RobotDescription& robot,
-                                 const SceneDescription& scene, const MjcfOptions& options);
+                                 const SceneDescription& scene, const MjcfOptions& options,
+                                 const std::atomic<bool>* stop = nullptr);
 
 /// MuJoCo camera orientation (looks along -z, y up) from an OpenCV-convention optical frame
 /// (looks along +z, y down): the same x axis, y and z flipped.

@@ -8,6 +8,7 @@
 #include <mujoco/mujoco.h>
 
 #include <array>
+#include <atomic>
 #include <deque>
 #include <memory>
 #include <optional>
@@ -97,6 +98,9 @@ struct WorldOptions {
   /// A demo records it in its lab (LabDescription); a trial in the other kind of world is
   /// refused.
   bool plain_task_objects = false;
+  /// Not configuration: a flag (Ctrl-C, SIGTERM) that ends the World's construction between
+  /// its parts with WorldBuildInterrupted (mjcf.h). Not owned; may be null.
+  const std::atomic<bool>* stop = nullptr;
   void Validate() const;
 };
 
@@ -110,7 +114,8 @@ struct Capture {
 class World {
  public:
   /// Builds and loads the model. Throws std::runtime_error with MuJoCo's message if the model
-  /// does not compile (e.g. a broken object fragment) and config::ConfigError for bad options.
+  /// does not compile (e.g. a broken object fragment), config::ConfigError for bad options and
+  /// WorldBuildInterrupted once options.stop is set.
   World(robot::RobotDescription robot, SceneDescription scene, WorldOptions options);
   ~World();
   World(const World&) = delete;

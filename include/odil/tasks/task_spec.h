@@ -180,6 +180,9 @@ struct TaskSpec {
 /// YAML file. Throws config::ConfigError naming the file, the dotted field and what was
 /// expected (unknown keys, unknown objects in the script, bad ranges, ...).
 TaskSpec LoadTask(const std::string& name_or_path);
+/// Loads the task file at `path`, whatever its name looks like (`--task-file adir` is a folder
+/// named as one, not an unknown built-in task).
+TaskSpec LoadTaskFile(const std::string& path);
 /// Parses a task from YAML text; relative paths resolve against `source`'s folder, then the
 /// assets folder.
 TaskSpec ParseTask(const std::string& yaml_text, const std::string& source);

@@ -9,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <array>
+#include <atomic>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -417,6 +418,33 @@ TEST(World, CompileErrorsNameTheObjectFileAndLine) {
     EXPECT_EQ(std::string(e.what()).rfind("user/bad.xml:3: ", 0), 0u) << e.what();
     EXPECT_NE(std::string(e.what()).find("bogus"), std::string::npos) << e.what();
   }
+}
+
+// Issue 23: building a world takes seconds (textures, MuJoCo's compiler) and a Ctrl-C must be
+// honoured within one, so a set stop flag ends the construction between its parts.
+TEST(World, AStopFlagEndsItsConstructionBetweenTheParts) {
+  const SceneDescription scene = LoadScene("default");
+  std::atomic<bool> stop{true};
+  EXPECT_THROW(GenerateWorldMjcf(robot::DefaultRobotDescription(), scene, MjcfOptions{}, &stop),
+               WorldBuildInterrupted);
+  WorldOptions options = NoiselessOptions();
+  options.stop = &stop;
+  try {
+    World world(robot::DefaultRobotDescription(), scene, options);
+    FAIL() << "a world was built with its stop flag set";
+  } catch (const WorldBuildInterrupted& e) {
+    EXPECT_STREQ(e.what(), "interrupted while the world was built");
+  }
+  // A flag that is not set changes nothing: the same model as without one.
+  stop.store(false);
+  const GeneratedModel with_flag =
+      GenerateWorldMjcf(robot::DefaultRobotDescription(), scene, MjcfOptions{}, &stop);
+  const GeneratedModel without =
+      GenerateWorldMjcf(robot::DefaultRobotDescription(), scene, MjcfOptions{});
+  EXPECT_EQ(with_flag.xml, without.xml);
+  EXPECT_EQ(with_flag.files, without.files);
+  World world(robot::DefaultRobotDescription(), scene, options);
+  EXPECT_GT(world.model()->ngeom, 0);
 }
 
 // The source map's invariant: every fragment line of the generated model is that line of the

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -176,6 +177,33 @@ TEST(Trial, LiftRackEndToEnd) {
   Print(r);
   EXPECT_TRUE(r.success) << r.failure_stage << ": " << r.failure_reason;
   EXPECT_LT(r.servo_error_m, 0.003);
+}
+
+// Issue 23: a stop (Ctrl-C) while the world is built ends the trial there, and a simulation
+// that broke in the set-up (a contact buffer too small for the resting contacts) ends it
+// before the servo, with cause physics; neither servoes on.
+TEST(Trial, AStopOrABrokenSimulationEndsTheTrialInItsSetUp) {
+  const tasks::TaskSpec task = tasks::LoadTask("lift_rack");
+  const demo::Demonstration demo = RecordDemo(task);
+  TrialOptions stopped;
+  std::atomic<bool> stop{true};
+  stopped.stop = &stop;
+  const TrialResult interrupted = RunTrial(demo, task, stopped);
+  EXPECT_TRUE(interrupted.interrupted);
+  EXPECT_EQ(interrupted.failure_stage, "setup");
+  EXPECT_EQ(interrupted.failure_reason, "interrupted while the world was built");
+  EXPECT_TRUE(interrupted.servo.steps.empty());
+
+  TrialOptions cramped;
+  cramped.world.mjcf.nconmax = 2;  // The rack and the table alone make more contacts.
+  cramped.world.mjcf.njmax = 12;
+  const TrialResult broken = RunTrial(demo, task, cramped);
+  EXPECT_FALSE(broken.success);
+  EXPECT_FALSE(broken.interrupted);
+  EXPECT_EQ(broken.failure_stage, "physics");
+  EXPECT_NE(broken.failure_reason.find("MuJoCo warning"), std::string::npos)
+      << broken.failure_reason;
+  EXPECT_TRUE(broken.servo.steps.empty()) << broken.servo.steps.size() << " servo steps";
 }
 
 TEST(Trial, RefusesADemoOfAnotherTask) {
