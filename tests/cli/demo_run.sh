@@ -129,4 +129,18 @@ for r in r1 r2 r3 r4 r5; do [ ! -e "$WORK/$r" ] || fail "a refused run left $r b
 expect_fail "unknown task" "$ODIL" demo --task no_such_task --out "$WORK/d2" --quiet
 expect_fail "condition" "$ODIL" run --demo "$DEMO" --out "$WORK/r6" --condition 5dof --quiet
 expect_fail "method" "$ODIL" run --demo "$DEMO" --out "$WORK/r7" --method magic --quiet
+# Numbers out of range are refused, never wrapped or replaced by a default (issue 23).
+expect_fail "a seed is an integer >= 0 (0 to 18446744073709551615), got '-1'" \
+  "$ODIL" run --demo "$DEMO" --out "$WORK/r8" --seed -1 --quiet
+expect_fail "a seed is at most 18446744073709551615" \
+  "$ODIL" demo --task lift_rack --out "$WORK/d4" --seed 99999999999999999999 --quiet
+expect_fail "got '-1'" "$ODIL" task check --task lift_rack --first-seed -1
+expect_fail "got '-1'" "$ODIL" bench tasks --quick --first-seed -1 --out "$WORK/b1"
+expect_fail "--trials: Value 0 not in range 1 to 100000" "$ODIL" bench tasks --quick --trials 0 --out "$WORK/b2"
+expect_fail "--jobs: Value 0 not in range 1 to 256" "$ODIL" bench tasks --quick --jobs 0 --out "$WORK/b3"
+expect_fail "--jobs: Value 100000 not in range 1 to 256" "$ODIL" bench ablate --quick --jobs 100000 --out "$WORK/b4"
+for f in r8 d4 b1 b2 b3 b4; do [ ! -e "$WORK/$f" ] || fail "a refused command made $f"; done
+# --task-file is a path, whatever its name looks like: a folder is named as one.
+mkdir "$WORK/adir"
+(cd "$WORK" && expect_fail "task file 'adir' is a folder, not a file" "$ODIL" task check --task-file adir)
 echo ok

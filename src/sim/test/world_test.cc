@@ -420,6 +420,28 @@ TEST(World, CompileErrorsNameTheObjectFileAndLine) {
   }
 }
 
+// Issue 23: MuJoCo's own error handler prints "Press Enter to exit", waits on stdin and writes
+// MUJOCO_LOG.TXT into the working directory; the World's handlers throw instead, naming the
+// error, and write nothing.
+TEST(World, MujocoErrorsThrowAndWriteNoLogFile) {
+  World world(robot::DefaultRobotDescription(), LoadScene("default"), NoiselessOptions());
+  const std::filesystem::path here = std::filesystem::current_path();
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("odil_mujoco_error_" + std::to_string(getpid()));
+  std::filesystem::create_directories(dir);
+  std::filesystem::current_path(dir);
+  std::string what;
+  try {
+    mju_error("a test of the handler");
+  } catch (const std::runtime_error& e) {
+    what = e.what();
+  }
+  std::filesystem::current_path(here);
+  EXPECT_EQ(what, "MuJoCo error: a test of the handler");
+  EXPECT_FALSE(std::filesystem::exists(dir / "MUJOCO_LOG.TXT"));
+  std::filesystem::remove_all(dir);
+}
+
 // Issue 23: building a world takes seconds (textures, MuJoCo's compiler) and a Ctrl-C must be
 // honoured within one, so a set stop flag ends the construction between its parts.
 TEST(World, AStopFlagEndsItsConstructionBetweenTheParts) {
