@@ -252,7 +252,11 @@ std::vector<unsigned char> EncodePng(const cv::Mat& rgb) {
   cv::Mat bgr;
   cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
   std::vector<unsigned char> png;
-  if (!cv::imencode(".png", bgr, png)) throw std::runtime_error("PNG encoding failed");
+  // Stored, not compressed: the bytes only go to MuJoCo's decoder in memory, and deflate was
+  // the largest part of building a world (level 1 took ~0.4 s of sim render's 2.1 s).
+  if (!cv::imencode(".png", bgr, png, {cv::IMWRITE_PNG_COMPRESSION, 0})) {
+    throw std::runtime_error("PNG encoding failed");
+  }
   return png;
 }
 
