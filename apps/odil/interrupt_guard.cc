@@ -1,5 +1,7 @@
 #include "interrupt_guard.h"
 
+#include <stdexcept>
+
 namespace odil::app {
 namespace {
 
@@ -25,5 +27,13 @@ InterruptGuard::~InterruptGuard() {
 }
 
 const std::atomic<bool>& InterruptGuard::flag() { return g_stop; }
+
+void StopIfInterrupted(const InterruptGuard& guard, const std::string& command, std::size_t done,
+                       std::size_t total, const std::string& what) {
+  if (!guard.interrupted()) return;
+  throw std::runtime_error(command + " interrupted (Ctrl-C or SIGTERM) after " +
+                           std::to_string(done) + " of " + std::to_string(total) + " " + what +
+                           "; nothing written");
+}
 
 }  // namespace odil::app

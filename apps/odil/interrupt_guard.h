@@ -9,6 +9,8 @@
 #include <signal.h>
 
 #include <atomic>
+#include <cstddef>
+#include <string>
 
 namespace odil::app {
 
@@ -27,5 +29,11 @@ class InterruptGuard {
   struct sigaction previous_int_ {};
   struct sigaction previous_term_ {};
 };
+
+/// Throws "<command> interrupted (Ctrl-C or SIGTERM) after <done> of <total> <what>; nothing
+/// written" if `guard` saw a signal: for the loops of the benchmarks that write their folder only
+/// at the end.
+void StopIfInterrupted(const InterruptGuard& guard, const std::string& command, std::size_t done,
+                       std::size_t total, const std::string& what = "scenes");
 
 }  // namespace odil::app

@@ -30,6 +30,7 @@
 #include "bench_scene.h"
 #include "cli_checks.h"
 #include "commands.h"
+#include "interrupt_guard.h"
 #include "odil/config/output_dir.h"
 #include "odil/geometry/check.h"
 #include "odil/geometry/so3.h"
@@ -445,6 +446,10 @@ double SecondsSince(Clock::time_point t0) {
 }
 
 void Run(BenchMatchersArgs args) {
+  // Ctrl-C or SIGTERM: checked at each object and viewpoint and inside each world's
+  // construction; the output folder's staging and lock go with the exception.
+  const InterruptGuard interrupt;
+  args.world.stop = &InterruptGuard::flag();
   const trial::TrialOptions effective = LoadConfigOrDefaults(args.config);
   args.wrist = effective.servo.wrist;
   args.world = effective.world;
@@ -536,7 +541,19 @@ void Run(BenchMatchersArgs args) {
                                                       BenchObjectByIndex(obj + 5), similar};
     sim::WorldOptions world_options = args.world;
     world_options.seed = args.seed * 1000 + static_cast<std::uint64_t>(obj);
-    sim::World world(robot_description, MakeBenchScene(target, distractors), world_options);
+    const auto stop_if_interrupted = [&] {
+      StopIfInterrupted(interrupt, "bench matchers", static_cast<std::size_t>(images_done),
+                        static_cast<std::size_t>(total_images), "images");
+    };
+    stop_if_interrupted();
+    std::optional<sim::World> built;
+    try {
+      built.emplace(robot_description, MakeBenchScene(target, distractors), world_options);
+    } catch (const sim::WorldBuildInterrupted&) {
+      stop_if_interrupted();
+      throw;
+    }
+    sim::World& world = *built;
     const int wrist = FindWristCamera(world, robot::Arm::kRight);
     ODIL_CHECK(wrist >= 0, "the default robot has a right wrist camera");
     const Pose X_ECw = world.TrueCameraExtrinsics(wrist);
@@ -621,6 +638,7 @@ void Run(BenchMatchersArgs args) {
     }
 
     for (std::size_t v = 0; v < viewpoints.size(); ++v) {
+      stop_if_interrupted();
       const Viewpoint& view = viewpoints[v];
       if (!q_views[v]) {
         unreachable.push_back(target.label + ": " + view.name);

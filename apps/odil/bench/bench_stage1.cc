@@ -23,6 +23,7 @@
 #include "cli_checks.h"
 #include "cli_lists.h"
 #include "commands.h"
+#include "interrupt_guard.h"
 #include "odil/camera/intrinsics.h"
 #include "odil/config/output_dir.h"
 #include "odil/demo/demonstration.h"
@@ -378,7 +379,11 @@ BenchTable GateTable(const std::vector<SceneScore>& scores, const std::string& c
 }
 
 void Run(const BenchStage1Args& args) {
-  const trial::TrialOptions options = LoadConfigOrDefaults(args.config);
+  // Ctrl-C or SIGTERM: checked before each scene and inside each world's construction; the
+  // output folder's staging and lock go with the exception (nothing written).
+  const InterruptGuard interrupt;
+  trial::TrialOptions options = LoadConfigOrDefaults(args.config);
+  options.world.stop = &InterruptGuard::flag();
   const int trials = args.trials > 0 ? args.trials : (args.quick ? 2 : 10);
   std::vector<std::string> task_names = SplitList(args.tasks);
   if (task_names.empty()) task_names = tasks::BuiltinTaskNames();
@@ -434,8 +439,16 @@ void Run(const BenchStage1Args& args) {
     for (const tasks::Condition condition : conditions) {
       for (int k = 0; k < trials; ++k) {
         const std::uint64_t seed = args.first_seed + static_cast<std::uint64_t>(k);
-        scores.push_back(ScoreScene(demo, task, condition, seed, options, segmenter,
-                                    registration, demo_pixels, args));
+        StopIfInterrupted(interrupt, "bench stage1", scores.size(),
+                          static_cast<std::size_t>(total));
+        try {
+          scores.push_back(ScoreScene(demo, task, condition, seed, options, segmenter, registration,
+                                      demo_pixels, args));
+        } catch (const sim::WorldBuildInterrupted&) {
+          StopIfInterrupted(interrupt, "bench stage1", scores.size(),
+                            static_cast<std::size_t>(total));
+          throw;
+        }
         const SceneScore& s = scores.back();
         const double elapsed = std::chrono::duration<double>(Clock::now() - start).count();
         const int done = static_cast<int>(scores.size());
