@@ -348,14 +348,27 @@ DemonstratorResult RecordDemonstrationUntilStopped(sim::World& world, const Task
       result.message = "moving to the bottleneck: " + result.message;
       return result;
     }
-    runner.Wait(options.bottleneck_settle_s);
   }
+  const double arrived_s = world.time_s();
+  runner.Wait(options.bottleneck_settle_s);
 
-  // 2. Bottleneck images and the bottleneck pose from FK of the measured joints.
-  d.bottleneck_state = world.joint_state();
-  d.X_RB = runner.model(task.servo_arm).TcpPose(d.bottleneck_state.q(task.servo_arm));
-  d.global = Capture(world, 0);
-  d.wrist = Capture(world, wrist);
+  // 2. Bottleneck images and the bottleneck pose from FK of the measured joints. A frame shows
+  // the world its age before it is read (reality.timing, as a real camera's pipeline does):
+  // with an age above the settle, the first frames would show the arm still on its way (a 1 s
+  // age put every demo's bottleneck images 29 mm off, and every trial failed). They are read
+  // again, once, when they can show the arm kShownStillS after it arrived. Ages up to the settle
+  // minus that (0.15 s; the defaults are 70 and 100 ms) keep the first frames, as before.
+  constexpr double kShownStillS = 0.35;
+  for (int attempt = 0;; ++attempt) {
+    d.bottleneck_state = world.joint_state();
+    d.X_RB = runner.model(task.servo_arm).TcpPose(d.bottleneck_state.q(task.servo_arm));
+    d.global = Capture(world, 0);
+    d.wrist = Capture(world, wrist);
+    const double missing_s =
+        arrived_s + kShownStillS - std::min(d.global.frame.stamp_s, d.wrist.frame.stamp_s);
+    if (missing_s <= 1e-9 || attempt > 0) break;  // (Rounding: an age of exactly 0.15 s.)
+    runner.Wait(missing_s);
+  }
 
   // 3. The demonstration proper, recorded from the bottleneck on (t = 0).
   runner.StartRecording(&d.trajectory, d.bottleneck_state);

@@ -227,6 +227,42 @@ TEST(InsertPencil, FailsWithoutTheStabilizingGrasp) {
 
 // The demonstrator uses ground truth, so its demos succeed at test placements too: a check that
 // the scripts are not tuned to one pose (the -46 deg yaw of seed 3 is the hardest of 0..12).
+// Issue 22's latency sweep: a frame shows the world its age before it is read, so with an age
+// above the bottleneck settle (0.5 s) the demo's bottleneck images showed the arm still moving
+// there (1 s: 29 mm off). They are read again once they can show the arm at rest; with the
+// default ages the first frames already do, and the demo is as before.
+TEST(Demonstrator, BottleneckImagesShowTheArmAtRestWhateverTheFrameAge) {
+  const TaskSpec task = LoadTask("lift_rack");
+  auto bottleneck_stamps = [&](double global_age_s, double wrist_age_s) {
+    sim::WorldOptions options;
+    options.seed = 5;
+    options.reality.timing.global_frame_age_s = global_age_s;
+    options.reality.timing.wrist_frame_age_s = wrist_age_s;
+    auto world = MakeWorld(task, options);
+    const DemonstratorResult r = RecordDemonstration(*world, task);
+    EXPECT_TRUE(r.ok()) << r.message;
+    return std::make_pair(r.demonstration.global.frame.stamp_s,
+                          r.demonstration.wrist.frame.stamp_s);
+  };
+  // Age 0: the frames show the capture instant, the settle (0.5 s) after the arm arrived.
+  const auto [read_s, read_wrist_s] = bottleneck_stamps(0.0, 0.0);
+  EXPECT_EQ(read_s, read_wrist_s);
+  const double arrived_s = read_s - 0.5;
+  // The default ages (0.1 s, 0.07 s) keep the first frames: each shows the capture instant
+  // minus its age.
+  const sim::TimingRealism defaults;
+  const auto [old_global_s, old_wrist_s] =
+      bottleneck_stamps(defaults.global_frame_age_s, defaults.wrist_frame_age_s);
+  EXPECT_NEAR(old_global_s, read_s - defaults.global_frame_age_s, 1e-9);
+  EXPECT_NEAR(old_wrist_s, read_s - defaults.wrist_frame_age_s, 1e-9);
+  // A 1 s age: read again later, the frames show the arm 0.35 s or more after it arrived
+  // (before: arrived_s - 0.5, the arm still moving).
+  const auto [late_global_s, late_wrist_s] = bottleneck_stamps(1.0, 1.0);
+  EXPECT_GE(late_global_s, arrived_s + 0.35 - 1e-9);
+  EXPECT_GE(late_wrist_s, arrived_s + 0.35 - 1e-9);
+  EXPECT_LT(late_global_s, arrived_s + 0.35 + 0.1 + 1e-9);  // Within a control period.
+}
+
 TEST(Demonstrator, SucceedsAtATestPlacement) {
   for (const char* name : {"lift_rack", "insert_pencil"}) {
     SCOPED_TRACE(name);
