@@ -91,52 +91,61 @@ std::string BottleneckContacts(const tasks::TaskSpec& task, tasks::TestPlacement
   return text;
 }
 
+/// The primitive of `plan` for `arm` that holds demo time t_s. One primitive ends where the next
+/// begins, and a failure at a primitive's start is that primitive's: the last one that has begun.
+const coordination::Primitive* PrimitiveAt(const coordination::TaskPlan& plan, robot::Arm arm,
+                                           double t_s) {
+  constexpr double kSameTimeS = 1e-9;
+  const coordination::Primitive* found = nullptr;
+  for (const coordination::Primitive& p : plan.primitives[robot::Index(arm)]) {
+    if (p.t_begin_s <= t_s + kSameTimeS && t_s <= p.t_end_s + kSameTimeS) found = &p;
+  }
+  return found;
+}
+
+/// Which of `p`'s key poses the failed target X_RE_failed is ("key pose 2 of 6"), or which one a
+/// straight line to it failed on ("on the line to key pose 4 of 6"); "" if neither.
+std::string KeyPoseOf(const coordination::Primitive& p, const Pose& dX_RO,
+                      const Pose& X_RE_failed) {
+  const std::string of = " of " + std::to_string(p.key_poses.size());
+  std::vector<Eigen::Vector3d> p_R_targets;  // Each key pose's target position in R.
+  for (const coordination::KeyPose& key : p.key_poses) {
+    const Pose X_RE_target = coordination::KeyPoseTarget(key, dX_RO);
+    constexpr double kSamePoseM = 1e-6, kSamePoseRad = 1e-6;
+    if (geometry::TranslationDistance(X_RE_target, X_RE_failed) < kSamePoseM &&
+        geometry::RotationDistance(X_RE_target, X_RE_failed) < kSamePoseRad) {
+      return " key pose " + std::to_string(p_R_targets.size() + 1) + of;
+    }
+    p_R_targets.push_back(X_RE_target.translation());
+  }
+  // A linear move's sample between two key poses.
+  const Eigen::Vector3d p_R_failed = X_RE_failed.translation();
+  for (std::size_t k = 1; k < p_R_targets.size(); ++k) {
+    const Eigen::Vector3d d = p_R_targets[k] - p_R_targets[k - 1];
+    if (d.squaredNorm() == 0.0) continue;
+    const double u = (p_R_failed - p_R_targets[k - 1]).dot(d) / d.squaredNorm();
+    constexpr double kOnTheLineM = 1e-4;
+    if (u > 0.0 && u < 1.0 && (p_R_targets[k - 1] + u * d - p_R_failed).norm() < kOnTheLineM) {
+      return " on the line to key pose " + std::to_string(k + 1) + of;
+    }
+  }
+  return "";
+}
+
 /// Where the adaptation failed, for the task's author: the arm, the primitive and, for a
-/// stabilize or rearrange, which key pose (the one whose target, moved by dX_RO where it is in
-/// the object's frame, is the target that failed, or the one a straight line to it failed on),
-/// else the demo time: "(left arm, stabilize key pose 2 of 3)", "(right arm, rearrange on the line
-/// to key pose 4 of 6)", "(right arm, act, demo t = 4.1 s)". "" if the adaptation named no time.
+/// stabilize or rearrange, the key pose (KeyPoseOf), else the demo time: "(left arm, stabilize
+/// key pose 2 of 3)", "(right arm, act, demo t = 4.1 s)". "" if the adaptation named no time.
 std::string WhereAdaptFailed(const coordination::TaskPlan& plan,
                              const coordination::AdaptResult& adapted, const Pose& dX_RO) {
   const double t_s = adapted.failed_demo_time_s;
   if (!std::isfinite(t_s)) return "";
   std::string where = std::string(" (") + robot::ToString(adapted.failed_arm) + " arm";
-  bool key_pose_named = false;  // Then the demo time (the primitive's start) says nothing more.
-  for (const coordination::Primitive& p : plan.primitives[robot::Index(adapted.failed_arm)]) {
-    constexpr double kSameTimeS = 1e-9;
-    if (t_s < p.t_begin_s - kSameTimeS || t_s > p.t_end_s + kSameTimeS) continue;
-    where += std::string(", ") + coordination::ToString(p.kind);
-    const std::string of = " of " + std::to_string(p.key_poses.size());
-    std::vector<Eigen::Vector3d> targets;  // Each key pose's target position in R.
-    for (const coordination::KeyPose& key : p.key_poses) {
-      const Pose X_RE_target =
-          key.frame == coordination::KeyPoseFrame::kObject ? dX_RO * key.X_RE : key.X_RE;
-      targets.push_back(X_RE_target.translation());
-      constexpr double kSamePoseM = 1e-6, kSamePoseRad = 1e-6;
-      if (geometry::TranslationDistance(X_RE_target, adapted.failed_X_RE) < kSamePoseM &&
-          geometry::RotationDistance(X_RE_target, adapted.failed_X_RE) < kSamePoseRad) {
-        where += " key pose " + std::to_string(targets.size()) + of;
-        key_pose_named = true;
-        targets.clear();
-        break;
-      }
-    }
-    // Not a key pose itself: a pose on the straight line between two (a linear move's sample).
-    const Eigen::Vector3d failed = adapted.failed_X_RE.translation();
-    for (std::size_t k = 1; k < targets.size(); ++k) {
-      const Eigen::Vector3d d = targets[k] - targets[k - 1];
-      const double u =
-          d.squaredNorm() > 0.0 ? (failed - targets[k - 1]).dot(d) / d.squaredNorm() : 0.0;
-      constexpr double kOnTheLineM = 1e-4;
-      if (u > 0.0 && u < 1.0 && (targets[k - 1] + u * d - failed).norm() < kOnTheLineM) {
-        where += " on the line to key pose " + std::to_string(k + 1) + of;
-        key_pose_named = true;
-        break;
-      }
-    }
-    break;
+  if (const coordination::Primitive* p = PrimitiveAt(plan, adapted.failed_arm, t_s)) {
+    where += std::string(", ") + coordination::ToString(p->kind);
+    const std::string key_pose = KeyPoseOf(*p, dX_RO, adapted.failed_X_RE);
+    // The demo time of a key-pose primitive's failure is its start: it says nothing more.
+    if (!key_pose.empty()) return where + key_pose + ")";
   }
-  if (key_pose_named) return where + ")";
   char time[48];
   std::snprintf(time, sizeof(time), ", demo t = %.1f s)", t_s);
   return where + time;

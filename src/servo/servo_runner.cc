@@ -44,8 +44,10 @@ ServoRunResult RunServo(VisualServo& servo, robot::Robot& robot,
   robot.CommandJointTargets(other, start.q(other));  // Hold the other arm where it is.
 
   camera::RgbdFrame global_frame, wrist_frame;
-  // The last second of readings at 10 Hz: the oldest frame age is well below it.
-  constexpr std::size_t kReadingHistory = 10;
+  // Two seconds of readings at 10 Hz, twice the largest frame age the world allows
+  // (reality.timing, [0, 1] s): a frame is lifted with the reading of its own capture. (A
+  // history of 10 readings lifted 1 s old frames with a state 0.1 s too new.)
+  constexpr std::size_t kReadingHistory = 20;
   std::deque<robot::JointState> readings;
   while (!servo.done()) {
     if (options.stop != nullptr && options.stop->load()) {

@@ -222,9 +222,11 @@ World::World(robot::RobotDescription robot, SceneDescription scene, WorldOptions
   // honoured between them (and between the materials). The destructor does not run for a
   // constructor that throws, so the compiled model is freed here.
   const auto asked_to_stop = [this] { return options_.stop != nullptr && options_.stop->load(); };
-  const GeneratedModel generated = GenerateWorldMjcf(robot_, scene_, mjcf, options_.stop);
-  if (asked_to_stop()) throw WorldBuildInterrupted();
-  model_ = LoadFromMemory(generated);
+  {
+    const GeneratedModel generated = GenerateWorldMjcf(robot_, scene_, mjcf, options_.stop);
+    if (asked_to_stop()) throw WorldBuildInterrupted();
+    model_ = LoadFromMemory(generated);
+  }  // The textures' bytes are MuJoCo's now.
   if (asked_to_stop()) {
     mj_deleteModel(model_);
     model_ = nullptr;

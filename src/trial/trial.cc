@@ -361,7 +361,6 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
     result.wall_s = SecondsSince(wall_start);
     return true;
   };
-  if (dropped()) return result;
   // A broken simulation is not a result of the method (issue 20: every MuJoCo warning fails
   // the trial with cause physics, never as a servo or task failure). The arms touching each
   // other is a failure of its own (issue 20), not a task failure. Both end the trial at once
@@ -384,7 +383,9 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
     result.wall_s = SecondsSince(wall_start);
     return true;
   };
-  if (physics_failed()) return result;
+  // In the order of the checks after the servo and the replay: a broken simulation first (an
+  // object it dropped is not the cause).
+  if (physics_failed() || dropped()) return result;
   const robot::Arm arm = task.servo_arm;
   // Where the TCP truly was at the demo's bottleneck: demo.X_RB is the controller's forward
   // kinematics of the readings, which the robot's kinematic errors (reality.robot) put off by
@@ -503,6 +504,12 @@ TrialResult RunTrial(const demo::Demonstration& demo, const tasks::TaskSpec& tas
   // trial repeats bit for bit and its recording plays back exactly (random_seed.h).
   perception::UseOneLibraryThread();
   result.servo = servo::RunServo(*servo, *servo_robot, *servo_global, *servo_wrist, run_options);
+  const bool user_stopped = options.stop != nullptr && options.stop->load();
+  if (result.servo.failure_reason == "interrupted" && !user_stopped) {
+    // Stopped by the evaluator (on_step above), not by the user: the trial's cause follows.
+    result.servo.failure_reason =
+        "stopped by the evaluator: a dropped object or a broken simulation";
+  }
   if (recorder) FinishRecording(*recorder, task, options, result.servo);
   const Pose X_RE_true = world->TcpPoseInRobot(arm);
   result.servo_error_m = geometry::TranslationDistance(X_RE_true, X_RBt_true);

@@ -6,9 +6,9 @@
 # stage each command stopped in is asserted, which the old behaviour failed.
 source "$(dirname "$0")/lib.bash"
 
-# wait_for FILE NEEDLE: until FILE holds NEEDLE (at most 60 s).
+# wait_for FILE NEEDLE: until FILE holds NEEDLE (at most 120 s).
 wait_for() {
-  for _ in $(seq 1200); do
+  for _ in $(seq 2400); do
     grep -q "$2" "$1" 2> /dev/null && return 0
     sleep 0.05
   done
@@ -80,7 +80,7 @@ nothing_left "$WORK" render
 "$ODIL" bench tasks --quick --trials 2 --tasks lift_rack --methods odil --out "$WORK/bench" \
   --quiet > /dev/null 2> "$WORK/bench.err" &
 pid=$!
-for _ in $(seq 1200); do
+for _ in $(seq 2400); do  # Up to 120 s: it records the demo first.
   pgrep -f -- "--out $WORK/bench --trial" > /dev/null && break
   sleep 0.05
 done

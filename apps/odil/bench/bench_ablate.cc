@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include <atomic>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -146,9 +147,11 @@ std::atomic<bool> g_ablate_stopped{false};
 // A SIGINT or SIGTERM sent to this process alone is passed on to the child, which stops its
 // trials and ends, resumable; a terminal's Ctrl-C reaches the child itself as well.
 extern "C" void OnAblateInterrupt(int) {
+  const int saved_errno = errno;
   g_ablate_stopped.store(true);
   const pid_t pid = g_child_pid.load();
   if (pid > 0) kill(pid, SIGTERM);
+  errno = saved_errno;
 }
 
 // Runs `odil bench tasks ARGS` and waits; returns its exit status (128 + signal if killed).
@@ -173,10 +176,15 @@ int RunChild(const std::vector<std::string>& args) {
   }
   g_child_pid.store(pid);
   if (g_ablate_stopped.load()) kill(pid, SIGTERM);  // A stop that came before it started.
-  int status = 0;
-  while (waitpid(pid, &status, 0) < 0) {
+  // Forgotten before it is reaped (its pid cannot be reused until then), so the handler never
+  // signals a stranger.
+  siginfo_t ended{};
+  while (waitid(P_PID, static_cast<id_t>(pid), &ended, WEXITED | WNOWAIT) < 0 && errno == EINTR) {
   }
   g_child_pid.store(0);
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
   sigaction(SIGINT, &previous_int, nullptr);
   sigaction(SIGTERM, &previous_term, nullptr);
   if (WIFSIGNALED(status)) return 128 + WTERMSIG(status);

@@ -449,10 +449,10 @@ void Run(BenchMatchersArgs args) {
   // Ctrl-C or SIGTERM: checked at each object and viewpoint and inside each world's
   // construction; the output folder's staging and lock go with the exception.
   const InterruptGuard interrupt;
-  args.world.stop = &InterruptGuard::flag();
   const trial::TrialOptions effective = LoadConfigOrDefaults(args.config);
   args.wrist = effective.servo.wrist;
   args.world = effective.world;
+  args.world.stop = &InterruptGuard::flag();
   args.segmenter = effective.servo.segmenter;
   args.geometry = effective.servo.geometry;
   if (args.plain) args.world.plain_task_objects = true;

@@ -16,6 +16,7 @@
 #include <filesystem>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -120,7 +121,13 @@ demo::Demonstration DemoFor(const std::string& task_name, const trial::TrialOpti
   sim::WorldOptions world_options = options.world;
   world_options.seed = 0;
   std::unique_ptr<sim::World> world = tasks::MakeWorld(task, world_options);
-  const tasks::DemonstratorResult recorded = tasks::RecordDemonstration(*world, task, {});
+  tasks::DemonstratorOptions demonstrator;
+  demonstrator.stop = world_options.stop;  // The command's Ctrl-C, if any.
+  const tasks::DemonstratorResult recorded = tasks::RecordDemonstration(*world, task, demonstrator);
+  if (recorded.status == tasks::DemonstratorStatus::kInterrupted) {
+    throw std::runtime_error("bench stage1 interrupted (Ctrl-C or SIGTERM) while the demo of " +
+                             task_name + " was recorded; nothing written");
+  }
   if (!recorded.ok()) {
     throw std::runtime_error("demo " + task_name +
                              ": the demonstrator could not perform the task: " + recorded.message);
@@ -425,9 +432,15 @@ void Run(const BenchStage1Args& args) {
   std::vector<SceneScore> scores;
   const int total = static_cast<int>(specs.size() * conditions.size()) * trials;
   for (const tasks::TaskSpec& task : specs) {
-    const demo::Demonstration demo = given_demos.count(task.name) != 0
-                                         ? given_demos.at(task.name)
-                                         : DemoFor(task.name, options, out, log);
+    StopIfInterrupted(interrupt, "bench stage1", scores.size(), static_cast<std::size_t>(total));
+    std::optional<demo::Demonstration> recorded;
+    try {
+      if (given_demos.count(task.name) == 0) recorded = DemoFor(task.name, options, out, log);
+    } catch (const sim::WorldBuildInterrupted&) {
+      StopIfInterrupted(interrupt, "bench stage1", scores.size(), static_cast<std::size_t>(total));
+      throw;
+    }
+    const demo::Demonstration demo = recorded ? *recorded : given_demos.at(task.name);
     if (given_demos.count(task.name) != 0) {
       log.Line("demo " + task.name + ": " + (fs::path(args.demos) / task.name).string());
     }

@@ -19,6 +19,7 @@
 #include <algorithm>
 #include <array>
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -343,12 +344,16 @@ std::atomic<bool> g_interrupted{false};
 // loads are what a signal handler may use.
 constexpr int kMaxJobs = 256;
 std::array<std::atomic<pid_t>, kMaxJobs> g_trial_pids{};
+static_assert(std::atomic<pid_t>::is_always_lock_free && std::atomic<bool>::is_always_lock_free,
+              "the signal handler needs lock-free atomics");
 extern "C" void OnBenchInterrupt(int) {
+  const int saved_errno = errno;  // kill() may set it under the interrupted code's feet.
   g_interrupted.store(true);
   for (std::atomic<pid_t>& slot : g_trial_pids) {
     const pid_t pid = slot.load();
     if (pid > 0) kill(pid, SIGTERM);
   }
+  errno = saved_errno;
 }
 void KeepTrialPid(pid_t pid) {
   for (std::atomic<pid_t>& slot : g_trial_pids) {
@@ -470,13 +475,18 @@ ScheduleStats RunTrials(const fs::path& out, const std::vector<TrialId>& pending
       if (g_interrupted.load()) kill(pid, SIGTERM);
       running[pid] = {-1, id, Clock::now()};
     }
-    int status = 0;
-    const pid_t pid = waitpid(-1, &status, 0);
-    if (pid < 0) {
+    // Which child ended, without reaping it: its pid is forgotten while it still cannot be
+    // reused, so the handler never signals a stranger.
+    siginfo_t ended{};
+    if (waitid(P_ALL, 0, &ended, WEXITED | WNOWAIT) < 0) {
       if (errno == EINTR) continue;  // A stop: launch no more, wait for the stopped ones.
       break;
     }
+    const pid_t pid = ended.si_pid;
     ForgetTrialPid(pid);
+    int status = 0;
+    while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+    }
     auto it = running.find(pid);
     if (it == running.end()) continue;
     const Child child = it->second;

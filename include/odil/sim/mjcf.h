@@ -94,8 +94,8 @@ std::string CompileErrorMessage(const GeneratedModel& model, const std::string& 
 
 /// What GenerateWorldMjcf and the World's constructor throw when their `stop` flag is set (a
 /// Ctrl-C or SIGTERM). Building a world takes seconds (textures, MuJoCo's compiler) and a stop
-/// must be honoured within one (issue 23), so the flag is read between the parts: each
-/// material, the compiler, the allocation of the data.
+/// must be honoured within one (issue 23), so the flag is read between the parts: before each
+/// material, before and after MuJoCo's compiler.
 class WorldBuildInterrupted : public std::runtime_error {
  public:
   WorldBuildInterrupted() : std::runtime_error("interrupted while the world was built") {}
