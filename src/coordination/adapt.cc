@@ -5,6 +5,7 @@
 #include <cmath>
 #include <functional>
 #include <limits>
+#include <optional>
 #include <random>
 #include <sstream>
 #include <stdexcept>
@@ -32,6 +33,12 @@ constexpr double kCurrentLimitToleranceRad = 1e-6;
 constexpr double kReplayLimitToleranceRad = 1e-9;
 // An approach shorter than this (max over joints) is no motion at all.
 constexpr double kNoMotionRad = 1e-12;
+// The arms touch where their links (the collision model's shapes without the padding) come
+// closer than this: about the controller's kinematic model error at the TCP in the realistic
+// world (~1.2 mm, docs/reality-gap.md), rounded up. The padding is a margin for planned
+// motions; counted here it would refuse what the demonstration itself did (the arms passing
+// 8 mm apart).
+constexpr double kArmsTouchM = 0.002;
 
 constexpr Arm kArms[] = {Arm::kLeft, Arm::kRight};
 
@@ -78,6 +85,49 @@ std::vector<double> WindowTimes(const JointTrajectory& demo, double t_begin_s, d
 }
 
 double MaxAbs(const ArmJoints& q) { return q.cwiseAbs().maxCoeff(); }
+
+// "0.8 mm apart" or "overlapping by 3.1 mm", for messages.
+std::string Clearance(double clearance_m) {
+  std::ostringstream os;
+  os.precision(2);
+  os << std::fixed;
+  if (clearance_m >= 0.0) {
+    os << clearance_m * 1e3 << " mm apart";
+  } else {
+    os << "overlapping by " << -clearance_m * 1e3 << " mm";
+  }
+  return os.str();
+}
+
+// Joints along adapted waypoints at demo time t, linear between them (as the output
+// interpolates them); before the first, the first (where the approach left the arm), after the
+// last, the last.
+ArmJoints WaypointsAt(const std::vector<TimedJoints>& waypoints, double demo_t_s) {
+  if (demo_t_s <= waypoints.front().demo_t_s) return waypoints.front().q_rad;
+  if (demo_t_s >= waypoints.back().demo_t_s) return waypoints.back().q_rad;
+  const auto after =
+      std::upper_bound(waypoints.begin(), waypoints.end(), demo_t_s,
+                       [](double t, const TimedJoints& w) { return t < w.demo_t_s; });
+  const TimedJoints& a = *(after - 1);
+  const TimedJoints& b = *after;
+  const double alpha = (demo_t_s - a.demo_t_s) / (b.demo_t_s - a.demo_t_s);
+  return a.q_rad + alpha * (b.q_rad - a.q_rad);
+}
+
+// Where the other arm is at each demo time of a block, for an act that keeps clear of it:
+// along its adapted act, or where it stands (it has no act in the block).
+class OtherArmPath {
+ public:
+  explicit OtherArmPath(const ArmJoints& standing) : standing_(standing) {}
+  explicit OtherArmPath(const std::vector<TimedJoints>* waypoints) : waypoints_(waypoints) {}
+  ArmJoints At(double demo_t_s) const {
+    return waypoints_ == nullptr ? standing_ : WaypointsAt(*waypoints_, demo_t_s);
+  }
+
+ private:
+  ArmJoints standing_ = ArmJoints::Zero();
+  const std::vector<TimedJoints>* waypoints_ = nullptr;
+};
 
 // The acts of one arm inside a block, adapted as one continuous motion from the first act's
 // start to the last act's end (the demo between two of them is adapted the same way, since the
@@ -142,20 +192,36 @@ class Adapter {
   bool BuildSchedule(std::vector<ActBlock>* blocks, std::vector<Event>* events);
   bool RunPlannedPrimitive(Arm arm, int index, const std::string& note);
   bool RunBlock(const ActBlock& block);
-  bool AdaptSpan(const ActSpan& span, std::vector<TimedJoints>* waypoints);
+  bool AdaptSpan(const ActSpan& span, const OtherArmPath* other,
+                 std::vector<TimedJoints>* waypoints);
   bool AdaptCartesian(const ActSpan& span, const std::vector<double>& times,
-                      std::vector<TimedJoints>* waypoints);
+                      const OtherArmPath* other, std::vector<TimedJoints>* waypoints);
+  std::vector<size_t> AdaptationOrder(const ActBlock& block) const;
+  bool AtFirstActPose(const ActSpan& span) const;
+  double ArmsDistance(Arm arm, const ArmJoints& q, const ArmJoints& q_other) const;
+  ArmJoints KeepClear(Arm arm, const ArmJoints& q, const ArmJoints& q_other, const Pose& X_RE,
+                      const ArmJoints& q_previous, double bound_rad) const;
+  bool CheckArmsApart(const ActBlock& block, const std::vector<std::vector<TimedJoints>>& adapted);
+  bool ArmsTouch(const ArmJoints& q_left, const ArmJoints& q_right, planning::CollisionPair* pair,
+                 double* clearance_m) const;
+  bool ClearOfEachOther(const ActBlock& block, const std::vector<size_t>& order,
+                        std::vector<std::vector<TimedJoints>>* adapted);
   struct TrackedStep {
     kinematics::IkResult solution;
     bool within_bound = false;
     double step_rad = 0.0;   // Max over joints from the previous waypoint (if solved).
     double bound_rad = 0.0;  // The branch-jump bound of this step.
+    // Straight lines: the step was solved, but the arm would touch the other arm there.
+    bool arms_collide = false;
+    planning::CollisionPair pair;
+    double clearance_m = 0.0;  // Between the links there (negative: overlap).
   };
-  bool TrackSpan(Arm arm, const std::vector<double>& times, std::vector<TimedJoints>* waypoints);
+  bool TrackSpan(Arm arm, const std::vector<double>& times, const OtherArmPath* other,
+                 std::vector<TimedJoints>* waypoints);
   std::vector<double> ReachableFrom(Arm arm, const std::vector<double>& times,
                                     const std::function<Pose(double)>& adapted_pose) const;
   bool RetryOnOtherBranches(Arm arm, const std::vector<double>& times, const Pose& X_RE_first,
-                            std::vector<TimedJoints>* waypoints);
+                            const OtherArmPath* other, std::vector<TimedJoints>* waypoints);
   TrackedStep TrackStep(Arm arm, const ArmJoints& q_previous, double t_previous_s,
                         double t_s) const;
   TrackedStep SolveStep(Arm arm, const ArmJoints& q_seed, const ArmJoints& q_previous,
@@ -550,13 +616,28 @@ bool Adapter::LinePath(Arm arm, const ArmJoints& q_start, const Pose& X_RE_goal,
   *steps =
       std::max(1, static_cast<int>(std::ceil(std::max(steps_for_translation, steps_for_rotation))));
   waypoints->assign(1, q_start);
+  // The other arm holds still meanwhile (RunPlannedPrimitive).
+  const ArmJoints& q_other = timelines_[robot::Index(robot::Other(arm))].end_q();
   for (int i = 1; i <= *steps; ++i) {
     const Pose X_RE_from =
         geometry::Interpolate(X_RE_start, X_RE_goal, static_cast<double>(i - 1) / *steps);
     const Pose X_RE = geometry::Interpolate(X_RE_start, X_RE_goal, static_cast<double>(i) / *steps);
+    const size_t first_new = waypoints->size();
     if (!LineSegment(arm, waypoints->back(), X_RE_from, X_RE, waypoints, failed)) {
       *failed_step = i;
       return false;
+    }
+    if (!options_.check_arm_collisions) continue;
+    for (size_t k = first_new; k < waypoints->size(); ++k) {
+      const ArmJoints q = (*waypoints)[k];
+      const bool hit = arm == Arm::kLeft
+                           ? ArmsTouch(q, q_other, &failed->pair, &failed->clearance_m)
+                           : ArmsTouch(q_other, q, &failed->pair, &failed->clearance_m);
+      if (hit) {
+        failed->arms_collide = true;
+        *failed_step = i;
+        return false;
+      }
     }
   }
   return true;
@@ -575,6 +656,12 @@ bool Adapter::MoveLinear(Arm arm, const Pose& X_RE_goal, double demo_t_s, const 
     std::ostringstream os;
     os << ArmName(arm) << " arm " << what << ": straight line, step " << failed_step << "/"
        << steps;
+    if (failed.arms_collide) {
+      os << " at " << Describe(X_RE) << ": the arms would collide (" << failed.pair.a << " and "
+         << failed.pair.b << " " << Clearance(failed.clearance_m)
+         << ", the other arm holding still)";
+      return Fail(AdaptStatus::kArmCollision, arm, demo_t_s, X_RE, os.str());
+    }
     if (!failed.solution.ok()) {
       os << " at " << Describe(X_RE) << ": IK " << kinematics::ToString(failed.solution.status)
          << ": " << failed.solution.message;
@@ -596,9 +683,11 @@ bool Adapter::MoveLinear(Arm arm, const Pose& X_RE_goal, double demo_t_s, const 
   return true;
 }
 
-bool Adapter::AdaptSpan(const ActSpan& span, std::vector<TimedJoints>* waypoints) {
+bool Adapter::AdaptSpan(const ActSpan& span, const OtherArmPath* other,
+                        std::vector<TimedJoints>* waypoints) {
   const std::vector<double> times = WindowTimes(demo_, span.t_begin_s, span.t_end_s);
-  return span.replay ? AdaptReplay(span, times, waypoints) : AdaptCartesian(span, times, waypoints);
+  return span.replay ? AdaptReplay(span, times, waypoints)
+                     : AdaptCartesian(span, times, other, waypoints);
 }
 
 // Cartesian act (Act-Act, Stabilize-Act): X_RE'(t) = dX_RO * FK(q_demo(t)) at the demo's
@@ -606,7 +695,7 @@ bool Adapter::AdaptSpan(const ActSpan& span, std::vector<TimedJoints>* waypoints
 // branch this follows the demo's redundancy resolution (the elbow moves as demonstrated), and
 // for dX_RO = I the seed is already the demo's configuration, so the demo is reproduced.
 bool Adapter::AdaptCartesian(const ActSpan& span, const std::vector<double>& all_times,
-                             std::vector<TimedJoints>* waypoints) {
+                             const OtherArmPath* other, std::vector<TimedJoints>* waypoints) {
   const Arm arm = span.arm;
   const kinematics::IkSolver& ik = context_.ik(arm);
   const ArmJoints q_now = timeline(arm).end_q();
@@ -649,11 +738,17 @@ bool Adapter::AdaptCartesian(const ActSpan& span, const std::vector<double>& all
          << kinematics::ToString(solution.status) << ": " << solution.message;
       return Fail(AdaptStatus::kIkFailed, arm, times.front(), X_RE_first, os.str());
     }
+    // The servo arm starts where it is; another arm's first waypoint is reached by a planned
+    // approach, from any configuration that keeps clear.
+    if (other != nullptr && !at_start) {
+      solution.q = KeepClear(arm, solution.q, other->At(times.front()), X_RE_first, solution.q,
+                             std::numeric_limits<double>::infinity());
+    }
     waypoints->push_back({0.0, times.front(), solution.q});
-    if (TrackSpan(arm, times, waypoints)) return true;
+    if (TrackSpan(arm, times, other, waypoints)) return true;
     if (at_start) return false;  // The servo arm keeps its branch at the bottleneck.
   }
-  return RetryOnOtherBranches(arm, times, X_RE_first, waypoints);
+  return RetryOnOtherBranches(arm, times, X_RE_first, other, waypoints);
 }
 
 // The act's demo times from the first whose adapted pose has an IK solution, if the first has
@@ -686,7 +781,8 @@ std::vector<double> Adapter::ReachableFrom(
 // the other way). The planned approach to the act then takes the arm to that branch. The
 // first attempt's failure is the one reported if no branch carries the whole span.
 bool Adapter::RetryOnOtherBranches(Arm arm, const std::vector<double>& times,
-                                   const Pose& X_RE_first, std::vector<TimedJoints>* waypoints) {
+                                   const Pose& X_RE_first, const OtherArmPath* other,
+                                   std::vector<TimedJoints>* waypoints) {
   if (options_.first_waypoint_branches <= 0) return false;
   // Fail()'s fields of the first attempt (before it they had their defaults: a failure ends
   // the adaptation).
@@ -703,7 +799,7 @@ bool Adapter::RetryOnOtherBranches(Arm arm, const std::vector<double>& times,
       q_seed[j] = std::uniform_real_distribution<double>(arm_model.lower_limits()[j],
                                                          arm_model.upper_limits()[j])(rng);
     }
-    const kinematics::IkResult solution = context_.ik(arm).Solve(X_RE_first, q_seed, local);
+    kinematics::IkResult solution = context_.ik(arm).Solve(X_RE_first, q_seed, local);
     if (!solution.ok()) continue;
     const bool seen = std::any_of(tried.begin(), tried.end(), [&](const ArmJoints& q) {
       return MaxAbs(q - solution.q) < kDistinctRad;
@@ -717,8 +813,12 @@ bool Adapter::RetryOnOtherBranches(Arm arm, const std::vector<double>& times,
                                          options_.planner.check_resolution_rad)) {
       continue;
     }
+    if (other != nullptr) {
+      solution.q = KeepClear(arm, solution.q, other->At(times.front()), X_RE_first, solution.q,
+                             std::numeric_limits<double>::infinity());
+    }
     waypoints->assign(1, {0.0, times.front(), solution.q});
-    if (TrackSpan(arm, times, waypoints)) {
+    if (TrackSpan(arm, times, other, waypoints)) {
       ClearFailure();
       return true;
     }
@@ -731,7 +831,7 @@ bool Adapter::RetryOnOtherBranches(Arm arm, const std::vector<double>& times,
 
 // Every demo sample after the first waypoint (waypoints->front()), tracked from the previous
 // solution.
-bool Adapter::TrackSpan(Arm arm, const std::vector<double>& times,
+bool Adapter::TrackSpan(Arm arm, const std::vector<double>& times, const OtherArmPath* other,
                         std::vector<TimedJoints>* waypoints) {
   for (size_t i = 1; i < times.size(); ++i) {
     const TimedJoints previous = waypoints->back();
@@ -780,8 +880,20 @@ bool Adapter::TrackSpan(Arm arm, const std::vector<double>& times,
          << ": refusing a branch jump";
       return Fail(AdaptStatus::kBranchJump, arm, times[i], X_RE, os.str());
     }
-    if (sub_waypoints.empty()) {
-      waypoints->push_back({0.0, times[i], step.solution.q});
+    if (sub_waypoints.empty()) sub_waypoints.push_back({0.0, times[i], step.solution.q});
+    if (other != nullptr) {
+      // Each new waypoint keeps clear of the other arm at its instant, within the branch-jump
+      // bound of its own demo step from the waypoint before it.
+      for (TimedJoints& w : sub_waypoints) {
+        const TimedJoints& before = waypoints->back();
+        const double bound_rad =
+            options_.max_joint_step_rad +
+            options_.branch_step_ratio * MaxAbs(DemoJointsAt(demo_, arm, w.demo_t_s) -
+                                                DemoJointsAt(demo_, arm, before.demo_t_s));
+        const Pose X_RE_w = dX_RO_ * model(arm).TcpPose(DemoJointsAt(demo_, arm, w.demo_t_s));
+        w.q_rad = KeepClear(arm, w.q_rad, other->At(w.demo_t_s), X_RE_w, before.q_rad, bound_rad);
+        waypoints->push_back(w);
+      }
     } else {
       waypoints->insert(waypoints->end(), sub_waypoints.begin(), sub_waypoints.end());
     }
@@ -983,12 +1095,205 @@ double Adapter::ActTimeScale(const ActBlock& block,
   return scale;
 }
 
+// True if the arm's TCP is already at the span's first adapted pose (the servo arm at the test
+// bottleneck): its act then starts from its own joints (AdaptCartesian).
+bool Adapter::AtFirstActPose(const ActSpan& span) const {
+  const ArmJoints& q_now = timelines_[robot::Index(span.arm)].end_q();
+  const Pose X_RE_now = model(span.arm).TcpPose(q_now);
+  const Pose X_RE_first =
+      dX_RO_ * model(span.arm).TcpPose(DemoJointsAt(demo_, span.arm, span.t_begin_s));
+  return geometry::TranslationDistance(X_RE_now, X_RE_first) < options_.at_pose_tolerance_m &&
+         geometry::RotationDistance(X_RE_now, X_RE_first) < options_.at_pose_tolerance_rad;
+}
+
+// The order a block's spans are adapted in: the span adapted second keeps clear of the first
+// (KeepClear), so the one that can change least goes first: a joint replay (the demo's joints,
+// as recorded), then an arm already at its first pose (the servo arm keeps its branch), then
+// the rest in the block's order.
+std::vector<size_t> Adapter::AdaptationOrder(const ActBlock& block) const {
+  std::vector<size_t> order(block.spans.size());
+  std::vector<int> rank(block.spans.size());
+  for (size_t s = 0; s < block.spans.size(); ++s) {
+    order[s] = s;
+    rank[s] = block.spans[s].replay ? 0 : AtFirstActPose(block.spans[s]) ? 1 : 2;
+  }
+  std::stable_sort(order.begin(), order.end(),
+                   [&](size_t a, size_t b) { return rank[a] < rank[b]; });
+  return order;
+}
+
+// Padded distance between the two arms, `arm` at q and the other at q_other.
+double Adapter::ArmsDistance(Arm arm, const ArmJoints& q, const ArmJoints& q_other) const {
+  const planning::CollisionModel& collision = context_.collision_model();
+  return arm == Arm::kLeft ? collision.ArmsDistance(q, q_other)
+                           : collision.ArmsDistance(q_other, q);
+}
+
+// An act waypoint q (its TCP at X_RE) moved along the arm's self-motion until the arm is
+// arm_clearance_m from the other arm at q_other: steps along the distance's gradient projected
+// onto the null space of the TCP Jacobian, each followed by the exact IK from there (which
+// removes the step's first-order drift off X_RE), while the distance grows and the waypoint
+// stays within bound_rad (max over joints) of q_previous. Where the self-motion cannot reach
+// the clearance (a joint limit, the bound), the best waypoint found is kept; CheckArmsApart
+// then decides whether the arms still meet.
+ArmJoints Adapter::KeepClear(Arm arm, const ArmJoints& q, const ArmJoints& q_other,
+                             const Pose& X_RE, const ArmJoints& q_previous,
+                             double bound_rad) const {
+  const double clearance_m = options_.arm_clearance_m;
+  if (clearance_m <= 0.0) return q;
+  double distance_m = ArmsDistance(arm, q, q_other);
+  if (distance_m >= clearance_m) return q;
+  // Forward differences: distances change smoothly at this scale (capsules and boxes), and
+  // 1e-4 rad moves a link point by at most ~0.05 mm.
+  constexpr double kGradientStepRad = 1e-4;
+  constexpr int kIterations = 6;
+  // Per iteration, max over joints: small against the branch-jump bound (0.1 rad + the demo's
+  // step), so a few iterations fit within one waypoint's bound.
+  constexpr double kMaxStepRad = 0.05;
+  constexpr double kDampingM = 0.005;
+  constexpr double kRotationWeightM = 0.1;  // m per rad, as the IK's task-space weighting.
+  const kinematics::ArmModel& arm_model = model(arm);
+  kinematics::IkOptions local = options_.ik;
+  local.max_restarts = 0;
+  ArmJoints best = q;
+  for (int k = 0; k < kIterations && distance_m < clearance_m; ++k) {
+    ArmJoints gradient;
+    for (int j = 0; j < robot::kArmDof; ++j) {
+      ArmJoints q_j = best;
+      q_j[j] += kGradientStepRad;
+      gradient[j] = (ArmsDistance(arm, q_j, q_other) - distance_m) / kGradientStepRad;
+    }
+    kinematics::ArmJacobian J = arm_model.Jacobian(best);
+    J.bottomRows<3>() *= kRotationWeightM;
+    const Eigen::Matrix<double, 6, 6> JJt =
+        J * J.transpose() + kDampingM * kDampingM * Eigen::Matrix<double, 6, 6>::Identity();
+    const ArmJoints self_motion = gradient - J.transpose() * JJt.ldlt().solve(J * gradient);
+    const double rate = gradient.dot(self_motion);  // d(distance)/d(step) along self_motion.
+    if (!(rate > 1e-9)) break;
+    ArmJoints step = ((clearance_m - distance_m) / rate) * self_motion;
+    const double largest = MaxAbs(step);
+    if (largest > kMaxStepRad) step *= kMaxStepRad / largest;
+    const kinematics::IkResult solved =
+        context_.ik(arm).Solve(X_RE, arm_model.ClampToLimits(best + step), local);
+    if (!solved.ok() || MaxAbs(solved.q - q_previous) > bound_rad) break;
+    const double solved_distance_m = ArmsDistance(arm, solved.q, q_other);
+    if (solved_distance_m <= distance_m) break;
+    best = solved.q;
+    distance_m = solved_distance_m;
+  }
+  return best;
+}
+
+// The block's acts on their one clock (the time scale is the same for both arms, so demo time
+// orders them), checked for contact between the arms at planner.check_resolution_rad of joint
+// motion; an arm without an act in the block holds where it is.
+bool Adapter::CheckArmsApart(const ActBlock& block,
+                             const std::vector<std::vector<TimedJoints>>& adapted) {
+  std::array<OtherArmPath, robot::kNumArms> path = {OtherArmPath(timelines_[0].end_q()),
+                                                    OtherArmPath(timelines_[1].end_q())};
+  std::vector<double> times = {block.t_begin_s, block.t_end_s};
+  for (size_t s = 0; s < block.spans.size(); ++s) {
+    path[robot::Index(block.spans[s].arm)] = OtherArmPath(&adapted[s]);
+    for (const TimedJoints& w : adapted[s]) times.push_back(w.demo_t_s);
+  }
+  std::sort(times.begin(), times.end());
+  times.erase(std::unique(times.begin(), times.end(),
+                          [](double a, double b) { return b - a < kSameTimeS; }),
+              times.end());
+  const double resolution_rad = options_.planner.check_resolution_rad;
+  ArmJoints q_left = path[0].At(times.front()), q_right = path[1].At(times.front());
+  for (size_t i = 0; i < times.size(); ++i) {
+    const ArmJoints q_left_to = path[0].At(times[i]), q_right_to = path[1].At(times[i]);
+    const double largest = std::max(MaxAbs(q_left_to - q_left), MaxAbs(q_right_to - q_right));
+    const int parts = std::max(1, static_cast<int>(std::ceil(largest / resolution_rad)));
+    const double t_from = i == 0 ? times[0] : times[i - 1];
+    for (int k = 1; k <= parts; ++k) {
+      const double alpha = static_cast<double>(k) / parts;
+      const ArmJoints ql = q_left + alpha * (q_left_to - q_left);
+      const ArmJoints qr = q_right + alpha * (q_right_to - q_right);
+      planning::CollisionPair pair;
+      double clearance_m = 0.0;
+      if (!ArmsTouch(ql, qr, &pair, &clearance_m)) continue;
+      const double t = t_from + alpha * (times[i] - t_from);
+      // Reported for the arm that adapted last (it tried to keep clear), or the one acting.
+      const Arm arm = block.spans[AdaptationOrder(block).back()].arm;
+      std::ostringstream os;
+      os << "the arms would collide in the acts of demo [" << block.t_begin_s << ", "
+         << block.t_end_s << "] s at demo t = " << t << " s: " << pair.a << " and " << pair.b << " "
+         << Clearance(clearance_m);
+      if (options_.arm_clearance_m > 0.0) {
+        os << " (the " << ArmName(arm) << " arm's self-motion kept " << options_.arm_clearance_m
+           << " m clear where it could)";
+      } else {
+        os << " (no avoidance: arm_clearance_m is 0)";
+      }
+      return Fail(AdaptStatus::kArmCollision, arm, t,
+                  model(arm).TcpPose(arm == Arm::kLeft ? ql : qr), os.str());
+    }
+    q_left = q_left_to;
+    q_right = q_right_to;
+  }
+  return true;
+}
+
+// True if a left-arm and a right-arm link come within kArmsTouchM of each other (the padded
+// shapes' distance plus both paddings: exact for the capsules, about it for the boxes). The
+// padded shapes' overlap test goes first: it is cheaper, and without it nothing touches.
+bool Adapter::ArmsTouch(const ArmJoints& q_left, const ArmJoints& q_right,
+                        planning::CollisionPair* pair, double* clearance_m) const {
+  const planning::CollisionModel& collision = context_.collision_model();
+  if (!collision.ArmsCollide(q_left, q_right)) return false;
+  *clearance_m = collision.ArmsDistance(q_left, q_right, pair) + 2.0 * collision.padding_m();
+  return *clearance_m < kArmsTouchM;
+}
+
+// Both arms act in the block and the arms still meet (CheckArmsApart failed): the arm adapted
+// first (the servo arm, say) is adapted again keeping clear of the other's path, so that both
+// elbows give way, and the block is checked again. The first check's failure is the one
+// reported, with a note, if that does not separate them.
+bool Adapter::ClearOfEachOther(const ActBlock& block, const std::vector<size_t>& order,
+                               std::vector<std::vector<TimedJoints>>* adapted) {
+  if (order.size() < 2 || options_.arm_clearance_m <= 0.0) return false;
+  const size_t first = order.front();
+  const ActSpan& span = block.spans[first];
+  if (span.replay) return false;  // The demo's joints, as recorded: nothing to give.
+  const Failure collision = SavedFailure();
+  const OtherArmPath other(&(*adapted)[order.back()]);
+  std::vector<TimedJoints> again;
+  if (AdaptSpan(span, &other, &again)) {
+    std::vector<TimedJoints> before = std::exchange((*adapted)[first], std::move(again));
+    if (CheckArmsApart(block, *adapted)) {
+      ClearFailure();
+      return true;
+    }
+    (*adapted)[first] = std::move(before);
+  }
+  return Fail(
+      collision.status, collision.arm, collision.demo_t_s, collision.X_RE,
+      collision.message + "; the same with the " + ArmName(span.arm) + " arm also keeping clear");
+}
+
 bool Adapter::RunBlock(const ActBlock& block) {
   Sync();
-  // 1. Adapt every span in demo time (IK or replay), from where each arm is now.
+  // 1. Adapt every span in demo time (IK or replay), from where each arm is now; a span adapted
+  //    after the other arm's, or while the other arm holds still, keeps clear of it.
   std::vector<std::vector<TimedJoints>> adapted(block.spans.size());
-  for (size_t s = 0; s < block.spans.size(); ++s) {
-    if (!AdaptSpan(block.spans[s], &adapted[s])) return false;
+  const std::vector<size_t> order = AdaptationOrder(block);
+  for (size_t s : order) {
+    const Arm other_arm = robot::Other(block.spans[s].arm);
+    const auto other_span = std::find_if(block.spans.begin(), block.spans.end(),
+                                         [&](const ActSpan& o) { return o.arm == other_arm; });
+    std::optional<OtherArmPath> other;
+    if (other_span == block.spans.end()) {
+      other.emplace(timeline(other_arm).end_q());
+    } else if (const auto& o = adapted[other_span - block.spans.begin()]; !o.empty()) {
+      other.emplace(&o);
+    }
+    if (!AdaptSpan(block.spans[s], other ? &*other : nullptr, &adapted[s])) return false;
+  }
+  if (options_.check_arm_collisions && !CheckArmsApart(block, adapted) &&
+      !ClearOfEachOther(block, order, &adapted)) {
+    return false;
   }
   // 2. Approaches, one arm at a time (the planner holds the other still): each arm moves to
   //    its first adapted configuration while the other waits.
@@ -1141,6 +1446,8 @@ void AdaptOptions::Validate() const {
           "at_pose_tolerance_m must be finite and >= 0 m");
   require(std::isfinite(at_pose_tolerance_rad) && at_pose_tolerance_rad >= 0.0,
           "at_pose_tolerance_rad must be finite and >= 0 rad");
+  require(std::isfinite(arm_clearance_m) && arm_clearance_m >= 0.0 && arm_clearance_m <= 0.2,
+          "arm_clearance_m must be within [0, 0.2] m");
   try {
     ik.Validate();
     planner.Validate();
@@ -1165,6 +1472,8 @@ const char* ToString(AdaptStatus status) {
       return "joint_limit";
     case AdaptStatus::kTimeParametrizationFailed:
       return "time_parametrization_failed";
+    case AdaptStatus::kArmCollision:
+      return "arm_collision";
   }
   return "?";
 }

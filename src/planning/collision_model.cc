@@ -3,6 +3,7 @@
 #include <fcl/fcl.h>
 
 #include <algorithm>
+#include <limits>
 #include <map>
 #include <set>
 #include <stdexcept>
@@ -194,6 +195,18 @@ struct CollisionModel::Impl {
     return false;
   }
 
+  // Pairs of a left-arm and a right-arm shape that are checked.
+  template <typename Visit>
+  void ForEachArmPair(const Visit& visit) const {
+    for (std::size_t i = 0; i < shapes.size(); ++i) {
+      if (shapes[i].arm != 0) continue;
+      for (std::size_t j = 0; j < shapes.size(); ++j) {
+        if (shapes[j].arm != 1 || disabled[i][j]) continue;
+        if (!visit(shapes[i], shapes[j])) return;
+      }
+    }
+  }
+
   // Pairs that always touch (adjacent links, the shoulders on the torso, the gripper parts on
   // link 7) or already touch at the home pose are never checked. Links two apart on one arm are
   // not checked either: they share the short link between them (YuMi's links 3 and 5 are
@@ -277,6 +290,43 @@ bool CollisionModel::InCollisionFor(Arm moving, const robot::ArmJoints& q_left,
   return impl_->SelfCollision(pair, arm) || impl_->ObstacleCollision(pair, arm);
 }
 
+bool CollisionModel::ArmsCollide(const robot::ArmJoints& q_left, const robot::ArmJoints& q_right,
+                                 CollisionPair* pair) const {
+  impl_->Place(q_left, q_right);
+  bool hit = false;
+  impl_->ForEachArmPair([&](const RobotShape& a, const RobotShape& b) {
+    hit = Impl::Collide(*a.object, *b.object);
+    if (hit && pair) *pair = {a.name, b.name};
+    return !hit;
+  });
+  return hit;
+}
+
+double CollisionModel::ArmsDistance(const robot::ArmJoints& q_left, const robot::ArmJoints& q_right,
+                                    CollisionPair* closest) const {
+  impl_->Place(q_left, q_right);
+  // Apart, FCL's closed-form distances (capsules) are exact to round-off; only overlapping
+  // shapes need GJK / EPA's penetration depth (signed, ~1e-6 m).
+  const fcl::DistanceRequestd unsigned_request;
+  fcl::DistanceRequestd signed_request;
+  signed_request.enable_signed_distance = true;
+  double smallest = std::numeric_limits<double>::infinity();
+  impl_->ForEachArmPair([&](const RobotShape& a, const RobotShape& b) {
+    fcl::DistanceResultd result;
+    double d = fcl::distance(a.object.get(), b.object.get(), unsigned_request, result);
+    if (d <= 0.0) {
+      fcl::DistanceResultd penetration;
+      d = std::min(0.0, fcl::distance(a.object.get(), b.object.get(), signed_request, penetration));
+    }
+    if (d < smallest) {
+      smallest = d;
+      if (closest) *closest = {a.name, b.name};
+    }
+    return true;
+  });
+  return smallest;
+}
+
 double CollisionModel::Distance(const std::string& a, const std::string& b,
                                 const robot::ArmJoints& q_left,
                                 const robot::ArmJoints& q_right) const {
@@ -308,6 +358,8 @@ int CollisionModel::num_disabled_pairs() const {
   }
   return n;
 }
+
+double CollisionModel::padding_m() const { return impl_->options.padding_m; }
 
 const kinematics::ArmModel& CollisionModel::arm_model(Arm arm) const {
   return impl_->arms[robot::Index(arm)];

@@ -952,6 +952,8 @@ void Visit(Fields& f, coordination::AdaptOptions& o) {
   f.Number("act_velocity_scale", o.act_velocity_scale, OpenClosed(0.0, 1.0));
   f.Number("at_pose_tolerance_m", o.at_pose_tolerance_m, Ge(0.0), "m");
   f.Number("at_pose_tolerance_rad", o.at_pose_tolerance_rad, Ge(0.0), "rad");
+  f.Number("arm_clearance_m", o.arm_clearance_m, Closed(0.0, 0.2), "m, 0: no avoidance");
+  f.Flag("check_arm_collisions", o.check_arm_collisions);
   f.Section(
       "planner", [&] { Visit(f, o.planner); }, [&] { o.planner.Validate(); });
 }

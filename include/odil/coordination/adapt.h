@@ -127,6 +127,22 @@ struct AdaptOptions {
   /// 0.05 rad: a converged servo is well inside, a different waypoint well outside.
   double at_pose_tolerance_m = 0.005;
   double at_pose_tolerance_rad = 0.05;
+  /// The arms keep clear of each other in acts: where a tracked act waypoint brings the arm
+  /// closer than this (m) to the other arm at the same instant (the other arm's own adapted
+  /// act, or where it holds still), the waypoint is moved along the arm's self-motion (the null
+  /// space of its Jacobian, so the EE pose stays) until the distance is this again, within the
+  /// branch-jump bound. Distances are between the collision model's padded shapes (each already
+  /// planning::CollisionModelOptions::padding_m larger than the link), so 0.02 m is about 3 cm
+  /// between the real links. The arms came this close where the object's pose change moved the
+  /// two EE paths towards each other: lift_rack's elbows as both arms lift a turned rack,
+  /// place_in_cooker's left elbow past the right arm waiting at the bottleneck. 0 disables.
+  double arm_clearance_m = 0.02;
+  /// Act blocks (both arms on one clock, or one arm acting while the other holds) and
+  /// straight-line key-pose moves are checked for contact between the two arms at
+  /// planner.check_resolution_rad of joint motion; one that would still collide fails with
+  /// AdaptStatus::kArmCollision before anything moves. Planned motions are collision-free by
+  /// construction. false: not checked.
+  bool check_arm_collisions = true;
   /// Planned motions (stabilize / rearrange key poses, approaches to acts): OMPL RRTConnect,
   /// FCL validity, TOTG at planner.velocity_scale / acceleration_scale of the limits, which
   /// also time straight-line moves.
@@ -144,6 +160,7 @@ enum class AdaptStatus {
   kPlanningFailed,  ///< No collision-free motion to a key pose or to the start of an act.
   kJointLimit,      ///< A replayed demo configuration or the current state is out of limits.
   kTimeParametrizationFailed,  ///< TOTG refused a straight-line move (a bug if it happens).
+  kArmCollision,  ///< An act or a straight line would make the arms collide (message: the pair).
 };
 const char* ToString(AdaptStatus status);
 
@@ -185,8 +202,8 @@ struct TimedJoints {
 struct AdaptResult {
   AdaptStatus status = AdaptStatus::kInvalidInput;
   std::string message;  ///< Empty on success.
-  /// On kIkFailed / kBranchJump / kPlanningFailed / kJointLimit: the arm, the demo time and the
-  /// EE target (in R, already moved by dX_RO where that applies) that failed.
+  /// On kIkFailed / kBranchJump / kPlanningFailed / kJointLimit / kArmCollision: the arm, the
+  /// demo time and the EE target (in R, already moved by dX_RO where that applies) that failed.
   robot::Arm failed_arm = robot::Arm::kRight;
   double failed_demo_time_s = std::numeric_limits<double>::quiet_NaN();
   geometry::Pose failed_X_RE;

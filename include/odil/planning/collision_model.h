@@ -74,12 +74,25 @@ class CollisionModel {
   double Distance(const std::string& a, const std::string& b, const robot::ArmJoints& q_left,
                   const robot::ArmJoints& q_right) const;
 
+  /// True if a shape of the left arm and one of the right arm overlap (padded shapes, the
+  /// pairs InCollision checks; the torso, obstacles and each arm's own links do not count):
+  /// what a coordinated motion of both arms must avoid. The pair is written to *pair.
+  bool ArmsCollide(const robot::ArmJoints& q_left, const robot::ArmJoints& q_right,
+                   CollisionPair* pair = nullptr) const;
+  /// The smallest distance (m) between a left-arm and a right-arm shape (padded, as
+  /// ArmsCollide), negative by the penetration depth where they overlap, so that it keeps a
+  /// gradient through contact. The closest pair is written to *closest.
+  double ArmsDistance(const robot::ArmJoints& q_left, const robot::ArmJoints& q_right,
+                      CollisionPair* closest = nullptr) const;
+
   /// Names of the robot shapes, for tests ("left/link3", "right/finger_a", "torso", ...).
   std::vector<std::string> RobotShapeNames() const;
   /// Number of self-collision pairs disabled at construction.
   int num_disabled_pairs() const;
 
   const kinematics::ArmModel& arm_model(robot::Arm arm) const;
+  /// How much every robot shape is inflated (CollisionModelOptions::padding_m).
+  double padding_m() const;
 
  private:
   struct Impl;

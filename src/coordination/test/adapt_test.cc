@@ -10,6 +10,7 @@
 #include <limits>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "odil/geometry/so3.h"
@@ -366,6 +367,22 @@ TEST_F(AdaptTest, ActActKnownObjectMotionTransformsTheEePath) {
 
 // --- Stabilize-Act --------------------------------------------------------------------------
 
+// The left arm stabilizes through `keys` over demo [0, 2.4] s while the right (servo) arm acts
+// over [0.6, 2.2] s.
+TaskPlan StabilizeActPlan(std::vector<KeyPose> keys) {
+  TaskPlan plan;
+  plan.paradigm = Paradigm::kStabilizeAct;
+  plan.servo_arm = Arm::kRight;
+  Primitive stabilize;
+  stabilize.kind = PrimitiveKind::kStabilize;
+  stabilize.t_begin_s = 0.0;
+  stabilize.t_end_s = 2.4;
+  stabilize.key_poses = std::move(keys);
+  plan.primitives[0] = {stabilize};
+  plan.primitives[1] = {Act(0.6, 2.2)};
+  return plan;
+}
+
 TEST_F(AdaptTest, StabilizeActReachesKeyPosesHoldsAndActs) {
   const JointTrajectory demo = MakeDemo(LeftPath(2.4), RightPath(2.4), 2.4);
   for (const Pose& dX_RO : {Pose::Identity(), KnownObjectMotion()}) {
@@ -373,18 +390,9 @@ TEST_F(AdaptTest, StabilizeActReachesKeyPosesHoldsAndActs) {
     const Arm left = Arm::kLeft;
     const Pose X_RE_pregrasp = Model(left).TcpPose(DemoAt(demo, left, 0.8));
     const Pose X_RE_grasp = Model(left).TcpPose(DemoAt(demo, left, 1.2));
-    TaskPlan plan;
-    plan.paradigm = Paradigm::kStabilizeAct;
-    plan.servo_arm = Arm::kRight;
-    Primitive stabilize;
-    stabilize.kind = PrimitiveKind::kStabilize;
-    stabilize.t_begin_s = 0.0;
-    stabilize.t_end_s = 2.4;
-    stabilize.key_poses = {
-        Key(X_RE_pregrasp, KeyPoseFrame::kObject, /*linear=*/false, 0.05, 5.0),
-        Key(X_RE_grasp, KeyPoseFrame::kObject, /*linear=*/true, 0.0, 15.0, /*dwell=*/0.2)};
-    plan.primitives[0] = {stabilize};
-    plan.primitives[1] = {Act(0.6, 2.2)};
+    const TaskPlan plan = StabilizeActPlan(
+        {Key(X_RE_pregrasp, KeyPoseFrame::kObject, /*linear=*/false, 0.05, 5.0),
+         Key(X_RE_grasp, KeyPoseFrame::kObject, /*linear=*/true, 0.0, 15.0, /*dwell=*/0.2)});
     const robot::JointState current = AtTestBottleneck(demo, dX_RO);
     const AdaptOptions options;
     const AdaptResult r = Adapt(plan, demo, dX_RO, current, *context_, options);
@@ -630,6 +638,177 @@ TEST_F(AdaptTest, UnreachablePoseIsIkFailedWithItsTime) {
   EXPECT_NE(r.message.find("0.4"), std::string::npos) << r.message;
   EXPECT_TRUE(r.trajectory.t_s.empty());
   EXPECT_TRUE(r.phases.empty());
+}
+
+// --- The arms keep clear of each other ------------------------------------------------------
+
+// A demo whose left arm swings its elbow towards the right arm's upper arm while the right
+// (servo) arm holds still at home; the TCP path is left free to move the elbow about (about
+// half of the distance's gradient lies in the arm's self-motion). Found by sampling
+// configurations near home with the collision model: at the end of kNearDelta left/link4 is
+// 8.5 mm from right/link2 (between the padded shapes; 18.5 mm between the links);
+// kThroughDelta puts it 6.5 mm into the link (16.5 mm into the padded shape); kGrazeDelta
+// leaves the links 2.1 mm apart (7.9 mm into the padded shapes).
+const ArmJoints kNearDelta =
+    (ArmJoints() << 1.460, -0.858, -1.122, 0.036, -0.596, 0.589, -0.392).finished();
+const ArmJoints kThroughDelta =
+    (ArmJoints() << 1.495, -1.176, -0.761, 0.506, -0.275, 0.751, 0.467).finished();
+const ArmJoints kGrazeDelta =
+    (ArmJoints() << 1.466, -1.126, -0.790, 0.504, 0.106, 1.178, 0.047).finished();
+
+class ArmsApartTest : public AdaptTest {
+ protected:
+  static JointTrajectory TowardsTheRightArm(const ArmJoints& delta) {
+    JointPath left;
+    left.q0 = Home(Arm::kLeft);
+    left.delta = delta;
+    left.duration_s = 2.0;  // There at the end of the left act (ActActPlan: 0.4-2.0 s).
+    JointPath right;
+    right.q0 = Home(Arm::kRight);
+    right.duration_s = 2.4;
+    return MakeDemo(left, right, 2.4);
+  }
+  // Padded left-right distance of the left act's waypoints against the right arm, which
+  // holds still in these demos (any of its waypoints is where it is).
+  static double ClosestApproach(const AdaptResult& r) {
+    double closest = std::numeric_limits<double>::infinity();
+    const ArmJoints& q_right = r.act_waypoints[1].front().q_rad;
+    for (const TimedJoints& w : r.act_waypoints[1]) {
+      EXPECT_EQ(w.q_rad, q_right) << "the right arm was to hold still";
+    }
+    for (const TimedJoints& w : r.act_waypoints[0]) {
+      closest = std::min(closest, context_->collision_model().ArmsDistance(w.q_rad, q_right));
+    }
+    return closest;
+  }
+  static double DemoClosestApproach(const JointTrajectory& demo) {
+    double closest = std::numeric_limits<double>::infinity();
+    for (size_t k = 0; k < demo.size(); ++k) {
+      closest = std::min(
+          closest, context_->collision_model().ArmsDistance(demo.q_rad[0][k], demo.q_rad[1][k]));
+    }
+    return closest;
+  }
+};
+
+// The left arm's elbow comes 8.5 mm from the right arm in the demo. Adapted (dX_RO = I), its
+// EE path is the demo's to IK precision, but its elbow swings out along the self-motion: the
+// closest approach is the clearance (measured: 0.0200 m). Without the avoidance the demo's joints
+// come back.
+TEST_F(ArmsApartTest, ActKeepsClearOfTheOtherArmAlongItsSelfMotion) {
+  const JointTrajectory demo = TowardsTheRightArm(kNearDelta);
+  const double demo_closest_m = DemoClosestApproach(demo);
+  ASSERT_GT(demo_closest_m, 0.0);
+  ASSERT_LT(demo_closest_m, 0.01);
+  const robot::JointState current = AtTestBottleneck(demo, Pose::Identity());
+  AdaptOptions options;
+  const AdaptResult r = Adapt(ActActPlan(), demo, Pose::Identity(), current, *context_, options);
+  ExpectWellFormed(r, current, options);
+  for (Arm arm : kArms) {
+    ExpectActPosesTransformed(r, demo, Pose::Identity(), arm);
+    ExpectOutputFollowsWaypoints(r, arm);
+  }
+  const double closest_m = ClosestApproach(r);
+  std::printf("closest approach: demo %.4f m, adapted %.4f m (clearance %.3f m)\n", demo_closest_m,
+              closest_m, options.arm_clearance_m);
+  EXPECT_GT(closest_m, options.arm_clearance_m - 1e-3);
+
+  options.arm_clearance_m = 0.0;
+  const AdaptResult plain =
+      Adapt(ActActPlan(), demo, Pose::Identity(), current, *context_, options);
+  ASSERT_TRUE(plain.ok()) << plain.message;
+  for (const TimedJoints& w : plain.act_waypoints[0]) {
+    ASSERT_LT((w.q_rad - DemoAt(demo, Arm::kLeft, w.demo_t_s)).cwiseAbs().maxCoeff(),
+              kSameJointsRad);
+  }
+  EXPECT_NEAR(ClosestApproach(plain), demo_closest_m, 1e-3);
+}
+
+// A demo whose left elbow passes 6.5 mm into the right upper arm: without the avoidance the
+// adaptation refuses it before anything moves, naming the two links and when; unchecked it is
+// returned as before (the arms would meet); with the avoidance the elbow goes around
+// (measured: 0.0200 m clear).
+TEST_F(ArmsApartTest, ArmsThatWouldMeetFailBeforeAnythingMoves) {
+  const JointTrajectory demo = TowardsTheRightArm(kThroughDelta);
+  const double padding_m = context_->collision_model().padding_m();
+  ASSERT_LT(DemoClosestApproach(demo) + 2.0 * padding_m, -0.005);
+  const robot::JointState current = AtTestBottleneck(demo, Pose::Identity());
+  AdaptOptions options;
+  options.arm_clearance_m = 0.0;
+  const AdaptResult r = Adapt(ActActPlan(), demo, Pose::Identity(), current, *context_, options);
+  ASSERT_EQ(r.status, AdaptStatus::kArmCollision) << ToString(r.status) << ": " << r.message;
+  EXPECT_EQ(r.failed_arm, Arm::kLeft);  // The arm that adapted around the servo arm.
+  EXPECT_GT(r.failed_demo_time_s, 0.4);
+  EXPECT_LE(r.failed_demo_time_s, 2.0);
+  EXPECT_NE(r.message.find("left/link"), std::string::npos) << r.message;
+  EXPECT_NE(r.message.find("right/link2"), std::string::npos) << r.message;
+  EXPECT_NE(r.message.find("no avoidance"), std::string::npos) << r.message;
+  // Refused where the links first come within 2 mm: "... 1.15 mm apart" (measured).
+  EXPECT_TRUE(r.message.find(" mm apart") != std::string::npos ||
+              r.message.find("overlapping by") != std::string::npos)
+      << r.message;
+  std::printf("%s\n", r.message.c_str());
+  EXPECT_TRUE(r.trajectory.t_s.empty());
+  EXPECT_TRUE(r.phases.empty());
+  // The left arm's TCP there (failed_X_RE) is the demo's at that time.
+  EXPECT_LT(
+      geometry::TranslationDistance(
+          r.failed_X_RE, Model(Arm::kLeft).TcpPose(DemoAt(demo, Arm::kLeft, r.failed_demo_time_s))),
+      1e-6);
+
+  options.check_arm_collisions = false;
+  EXPECT_TRUE(Adapt(ActActPlan(), demo, Pose::Identity(), current, *context_, options).ok());
+
+  // Links 2.1 mm apart touch only the padding, a margin for planning: not a collision.
+  options.check_arm_collisions = true;
+  const JointTrajectory grazing = TowardsTheRightArm(kGrazeDelta);
+  ASSERT_LT(DemoClosestApproach(grazing), 0.0);
+  ASSERT_GT(DemoClosestApproach(grazing) + 2.0 * padding_m, 0.002);
+  const AdaptResult grazed = Adapt(ActActPlan(), grazing, Pose::Identity(),
+                                   AtTestBottleneck(grazing, Pose::Identity()), *context_, options);
+  EXPECT_TRUE(grazed.ok()) << grazed.message;
+
+  const AdaptOptions defaults;
+  const AdaptResult around = Adapt(ActActPlan(), demo, Pose::Identity(), current, *context_);
+  ExpectWellFormed(around, current, defaults);
+  ExpectActPosesTransformed(around, demo, Pose::Identity(), Arm::kLeft);
+  std::printf("closest approach, the elbow around: %.4f m\n", ClosestApproach(around));
+  EXPECT_GT(ClosestApproach(around), defaults.arm_clearance_m - 1e-3);
+}
+
+// A stabilize whose straight line to its second key pose brings the left gripper into the
+// right one, standing at home (the grippers' orientations as at home, the left TCP from 20 cm
+// to 6 cm beside the right's, where the pads overlap by 16 mm): refused before anything moves,
+// naming the line and the pair. The first key pose is planned, so the line is not replanned.
+TEST_F(ArmsApartTest, StraightLineIntoTheOtherArmIsRefused) {
+  const JointTrajectory demo = TowardsTheRightArm(ArmJoints::Zero());
+  const Arm left = Arm::kLeft;
+  const Pose X_RE_home = Model(left).TcpPose(Home(left));
+  const Eigen::Vector3d p_right = Model(Arm::kRight).TcpPose(Home(Arm::kRight)).translation();
+  auto beside_right = [&](double dy_m) {
+    return Pose(X_RE_home.rotation(), p_right + Eigen::Vector3d(0.0, dy_m, 0.0));
+  };
+  const TaskPlan plan =
+      StabilizeActPlan({Key(beside_right(0.20), KeyPoseFrame::kRobot, /*linear=*/false, 0.05, 5.0),
+                        Key(beside_right(0.06), KeyPoseFrame::kRobot, /*linear=*/true, 0.05, 5.0)});
+  const robot::JointState current = AtTestBottleneck(demo, Pose::Identity());
+  AdaptOptions options;
+  const AdaptResult r = Adapt(plan, demo, Pose::Identity(), current, *context_, options);
+  ASSERT_EQ(r.status, AdaptStatus::kArmCollision) << ToString(r.status) << ": " << r.message;
+  std::printf("%s\n", r.message.c_str());
+  EXPECT_EQ(r.failed_arm, left);
+  EXPECT_NE(r.message.find("key pose 1"), std::string::npos) << r.message;
+  EXPECT_NE(r.message.find("straight line"), std::string::npos) << r.message;
+  EXPECT_NE(r.message.find("left/"), std::string::npos) << r.message;
+  EXPECT_NE(r.message.find("right/"), std::string::npos) << r.message;
+  // Where it stopped is on the line, short of its end.
+  const double y = r.failed_X_RE.translation().y() - p_right.y();
+  EXPECT_GT(y, 0.06);
+  EXPECT_LT(y, 0.20);
+  EXPECT_TRUE(r.trajectory.t_s.empty());
+
+  options.check_arm_collisions = false;
+  EXPECT_TRUE(Adapt(plan, demo, Pose::Identity(), current, *context_, options).ok());
 }
 
 // The servo arm reaches the bottleneck with another elbow angle than the demo's (the servo's

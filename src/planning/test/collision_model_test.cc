@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <random>
+#include <string>
+#include <vector>
 
 #include "odil/kinematics/ik.h"
 #include "odil/planning/motion_planner.h"
@@ -181,6 +183,62 @@ TEST_F(CollisionModelTest, ScissorStabilizePosesClearTheRightWrist) {
   const PlanResult before = planner.PlanToPose(Arm::kLeft, Home(Arm::kLeft),
                                                key_pose(-0.04, 0.065, 180.0), kScissorRight, {});
   EXPECT_FALSE(before.ok());
+}
+
+// ArmsDistance is the smallest left-right distance: it agrees with Distance of the pair it
+// names and with every other left-right pair, it is negative exactly where ArmsCollide finds
+// an overlap, and neither sees the torso, obstacles or an arm's own links.
+TEST_F(CollisionModelTest, ArmsDistanceIsTheClosestLeftRightPairAndSignsContact) {
+  CollisionModel model(description_);
+  // A box that swallows the right arm's TCP: an obstacle contact, not an arm-arm one.
+  const Eigen::Vector3d p_right =
+      model.arm_model(Arm::kRight).TcpPose(Home(Arm::kRight)).translation();
+  model.SetBox({"crate", geometry::Pose::FromTranslation(p_right), {0.1, 0.1, 0.1}});
+  ASSERT_TRUE(model.InCollision(Home(Arm::kLeft), Home(Arm::kRight)));
+  EXPECT_FALSE(model.ArmsCollide(Home(Arm::kLeft), Home(Arm::kRight)));
+  std::vector<std::string> left, right;
+  for (const std::string& name : model.RobotShapeNames()) {
+    if (name.rfind("left/", 0) == 0) left.push_back(name);
+    if (name.rfind("right/", 0) == 0) right.push_back(name);
+  }
+  std::mt19937 rng(7);
+  const kinematics::ArmModel& left_model = model.arm_model(Arm::kLeft);
+  int overlapping = 0, apart = 0;
+  for (int i = 0; i < 400; ++i) {
+    // The left arm turned towards the right one (joint 1 negative, joint 2 forward), where its
+    // forearm meets the right shoulder in about a third of the samples.
+    ArmJoints q_left = Home(Arm::kLeft);
+    q_left[0] += std::uniform_real_distribution<double>(-1.2, -0.3)(rng);
+    q_left[1] += std::uniform_real_distribution<double>(0.8, 1.3)(rng);
+    for (int j = 2; j < robot::kArmDof; ++j) {
+      q_left[j] += std::uniform_real_distribution<double>(-1.2, 1.2)(rng);
+    }
+    q_left = left_model.ClampToLimits(q_left);
+    const ArmJoints q_right = Home(Arm::kRight);
+    CollisionPair closest, hit;
+    const double d = model.ArmsDistance(q_left, q_right, &closest);
+    const bool collide = model.ArmsCollide(q_left, q_right, &hit);
+    // FCL's GJK / EPA agree on the sign to well below a millimetre.
+    if (std::abs(d) > 1e-4) {
+      ASSERT_EQ(collide, d < 0.0) << "d = " << d << " m, " << closest.a << " / " << closest.b;
+    }
+    if (collide) {
+      ++overlapping;
+      EXPECT_EQ(hit.a.rfind("left/", 0), 0u) << hit.a;
+      EXPECT_EQ(hit.b.rfind("right/", 0), 0u) << hit.b;
+      continue;
+    }
+    ++apart;
+    EXPECT_NEAR(model.Distance(closest.a, closest.b, q_left, q_right), d, 1e-9);
+    for (const std::string& a : left) {
+      for (const std::string& b : right) {
+        // Every left-right pair is checked (none touches at home), so none is closer.
+        EXPECT_GE(model.Distance(a, b, q_left, q_right), d - 1e-9) << a << " / " << b;
+      }
+    }
+  }
+  EXPECT_GT(overlapping, 20);
+  EXPECT_GT(apart, 20);
 }
 
 }  // namespace

@@ -28,6 +28,8 @@ adapt:
   act_velocity_scale: 1  # (0, 1]
   at_pose_tolerance_m: 0.005  # m, >= 0
   at_pose_tolerance_rad: 0.05  # rad, >= 0
+  arm_clearance_m: 0.02  # m, 0: no avoidance, [0, 0.2]
+  check_arm_collisions: true
   planner:
     max_iterations: 2000  # RRTConnect iterations, [1, 1000000]
     check_resolution_rad: 0.01  # rad, (0, 0.1]
