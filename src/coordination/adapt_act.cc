@@ -337,6 +337,27 @@ Adapter::TrackedStep Adapter::SolveStep(Arm arm, const ArmJoints& q_seed,
   return step;
 }
 
+DampedJacobian::DampedJacobian(kinematics::ArmJacobian J) : J_weighted_(std::move(J)) {
+  J_weighted_.bottomRows<3>() *= kRotationWeightM;
+  JJt_.compute(J_weighted_ * J_weighted_.transpose() +
+               kDampingM * kDampingM * Eigen::Matrix<double, 6, 6>::Identity());
+}
+
+ArmJoints DampedJacobian::Solve(geometry::Vector6d error) const {
+  error.tail<3>() *= kRotationWeightM;
+  return J_weighted_.transpose() * JJt_.solve(error);
+}
+
+ArmJoints DampedJacobian::NullSpace(const ArmJoints& v) const {
+  return v - J_weighted_.transpose() * JJt_.solve(J_weighted_ * v);
+}
+
+ArmJoints DampedJacobian::Limited(ArmJoints step) {
+  const double largest = MaxAbs(step);
+  if (largest > kMaxStepRad) step *= kMaxStepRad / largest;
+  return step;
+}
+
 // Damped least squares from q_start towards X_RE_target, every iteration a small joint step, so
 // the result stays on q_start's branch. Near a singularity the damping trades a residual in the
 // ill-conditioned direction for bounded joint motion (as the demonstrator did when it recorded
@@ -345,9 +366,6 @@ Adapter::TrackedStep Adapter::SolveStep(Arm arm, const ArmJoints& q_seed,
 kinematics::IkResult Adapter::ContinueOnBranch(Arm arm, const ArmJoints& q_start,
                                                const Pose& X_RE_target) const {
   constexpr int kIterations = 200;
-  constexpr double kRotationWeightM = 0.1;  // m per rad, as the IK's task-space weighting.
-  constexpr double kDampingM = 0.005;
-  constexpr double kMaxIterationStepRad = 0.05;
   const kinematics::ArmModel& arm_model = model(arm);
   kinematics::IkResult result;
   result.q = q_start;
@@ -367,13 +385,7 @@ kinematics::IkResult Adapter::ContinueOnBranch(Arm arm, const ArmJoints& q_start
         rotation_error_rad < options_.ik.rotation_tolerance_rad) {
       break;
     }
-    error.tail<3>() *= kRotationWeightM;
-    J.bottomRows<3>() *= kRotationWeightM;
-    const Eigen::Matrix<double, 6, 6> JJt =
-        J * J.transpose() + kDampingM * kDampingM * Eigen::Matrix<double, 6, 6>::Identity();
-    ArmJoints dq = J.transpose() * JJt.ldlt().solve(error);
-    const double largest = dq.cwiseAbs().maxCoeff();
-    if (largest > kMaxIterationStepRad) dq *= kMaxIterationStepRad / largest;
+    const ArmJoints dq = DampedJacobian::Limited(DampedJacobian(J).Solve(error));
     result.q = arm_model.ClampToLimits(result.q + dq);
   }
   result.position_error_m = position_error_m;
@@ -447,7 +459,7 @@ bool Adapter::RunBlock(const ActBlock& block) {
     }
     if (!AdaptSpan(block.spans[s], other ? &*other : nullptr, &adapted[s])) return false;
   }
-  if (options_.check_arm_collisions && !CheckArmsApart(block, adapted) &&
+  if (options_.check_arm_collisions && !CheckArmsApart(block, order, adapted) &&
       !ClearOfEachOther(block, order, &adapted)) {
     return false;
   }

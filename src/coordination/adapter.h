@@ -13,7 +13,10 @@
 #include <cstddef>
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
+
+#include <Eigen/Cholesky>
 
 #include "odil/coordination/adapt.h"
 #include "odil/coordination/arm_timeline.h"
@@ -33,6 +36,32 @@ inline constexpr Arm kArms[] = {Arm::kLeft, Arm::kRight};
 inline std::string ArmName(Arm arm) { return robot::ToString(arm); }
 
 inline double MaxAbs(const ArmJoints& q) { return q.cwiseAbs().maxCoeff(); }
+
+// Damped least squares on the TCP Jacobian, its rotation rows weighted as the IK weights its task
+// space: J_w = [J_v; w J_ω] with w = 0.1 m per rad, and (J_w J_wᵀ + λ² I) with λ = 5 mm, so that
+// near a singularity a step stays bounded. The branch continuation (ContinueOnBranch) steps
+// along Solve; KeepClear along NullSpace. Either step is limited to kMaxStepRad per joint.
+class DampedJacobian {
+ public:
+  static constexpr double kRotationWeightM = 0.1;
+  static constexpr double kDampingM = 0.005;
+  // Per iteration, max over joints: small against the branch-jump bound (0.1 rad + the demo's
+  // step), so several iterations fit within one waypoint's bound.
+  static constexpr double kMaxStepRad = 0.05;
+
+  explicit DampedJacobian(kinematics::ArmJacobian J);
+  // The joint step J_wᵀ (J_w J_wᵀ + λ² I)⁻¹ e for a TCP error e = [m; rad] (weighted here).
+  ArmJoints Solve(geometry::Vector6d error) const;
+  // v minus its damped projection on the TCP motion: v − J_wᵀ (J_w J_wᵀ + λ² I)⁻¹ J_w v, the
+  // part of v that leaves the TCP (nearly) where it is.
+  ArmJoints NullSpace(const ArmJoints& v) const;
+  // step scaled down, if needed, so that no joint moves more than kMaxStepRad.
+  static ArmJoints Limited(ArmJoints step);
+
+ private:
+  kinematics::ArmJacobian J_weighted_;
+  Eigen::LDLT<Eigen::Matrix<double, 6, 6>> JJt_;
+};
 
 // "[x, y, z] m, θu [...] rad", for messages.
 std::string Describe(const Pose& X);
@@ -121,7 +150,8 @@ class Adapter {
   double ArmsDistance(Arm arm, const ArmJoints& q, const ArmJoints& q_other) const;
   ArmJoints KeepClear(Arm arm, const ArmJoints& q, const ArmJoints& q_other, const Pose& X_RE,
                       const ArmJoints& q_previous, double bound_rad) const;
-  bool CheckArmsApart(const ActBlock& block, const std::vector<std::vector<TimedJoints>>& adapted);
+  bool CheckArmsApart(const ActBlock& block, const std::vector<size_t>& order,
+                      const std::vector<std::vector<TimedJoints>>& adapted);
   bool ArmsTouch(const ArmJoints& q_left, const ArmJoints& q_right, planning::CollisionPair* pair,
                  double* clearance_m) const;
   bool ClearOfEachOther(const ActBlock& block, const std::vector<size_t>& order,

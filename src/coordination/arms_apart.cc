@@ -90,11 +90,6 @@ ArmJoints Adapter::KeepClear(Arm arm, const ArmJoints& q, const ArmJoints& q_oth
   // 1e-4 rad moves a link point by at most ~0.05 mm.
   constexpr double kGradientStepRad = 1e-4;
   constexpr int kIterations = 6;
-  // Per iteration, max over joints: small against the branch-jump bound (0.1 rad + the demo's
-  // step), so a few iterations fit within one waypoint's bound.
-  constexpr double kMaxStepRad = 0.05;
-  constexpr double kDampingM = 0.005;
-  constexpr double kRotationWeightM = 0.1;  // m per rad, as the IK's task-space weighting.
   const kinematics::ArmModel& arm_model = model(arm);
   kinematics::IkOptions local = options_.ik;
   local.max_restarts = 0;
@@ -106,16 +101,11 @@ ArmJoints Adapter::KeepClear(Arm arm, const ArmJoints& q, const ArmJoints& q_oth
       q_j[j] += kGradientStepRad;
       gradient[j] = (ArmsDistance(arm, q_j, q_other) - distance_m) / kGradientStepRad;
     }
-    kinematics::ArmJacobian J = arm_model.Jacobian(best);
-    J.bottomRows<3>() *= kRotationWeightM;
-    const Eigen::Matrix<double, 6, 6> JJt =
-        J * J.transpose() + kDampingM * kDampingM * Eigen::Matrix<double, 6, 6>::Identity();
-    const ArmJoints self_motion = gradient - J.transpose() * JJt.ldlt().solve(J * gradient);
+    const ArmJoints self_motion = DampedJacobian(arm_model.Jacobian(best)).NullSpace(gradient);
     const double rate = gradient.dot(self_motion);  // d(distance)/d(step) along self_motion.
     if (!(rate > 1e-9)) break;
-    ArmJoints step = ((clearance_m - distance_m) / rate) * self_motion;
-    const double largest = MaxAbs(step);
-    if (largest > kMaxStepRad) step *= kMaxStepRad / largest;
+    const ArmJoints step =
+        DampedJacobian::Limited(((clearance_m - distance_m) / rate) * self_motion);
     const kinematics::IkResult solved =
         context_.ik(arm).Solve(X_RE, arm_model.ClampToLimits(best + step), local);
     if (!solved.ok() || MaxAbs(solved.q - q_previous) > bound_rad) break;
@@ -130,7 +120,7 @@ ArmJoints Adapter::KeepClear(Arm arm, const ArmJoints& q, const ArmJoints& q_oth
 // The block's acts on their one clock (the time scale is the same for both arms, so demo time
 // orders them), checked for contact between the arms at planner.check_resolution_rad of joint
 // motion; an arm without an act in the block holds where it is.
-bool Adapter::CheckArmsApart(const ActBlock& block,
+bool Adapter::CheckArmsApart(const ActBlock& block, const std::vector<size_t>& order,
                              const std::vector<std::vector<TimedJoints>>& adapted) {
   std::array<OtherArmPath, robot::kNumArms> path = {OtherArmPath(timelines_[0].end_q()),
                                                     OtherArmPath(timelines_[1].end_q())};
@@ -159,7 +149,7 @@ bool Adapter::CheckArmsApart(const ActBlock& block,
       if (!ArmsTouch(ql, qr, &pair, &clearance_m)) continue;
       const double t = t_from + alpha * (times[i] - t_from);
       // Reported for the arm that adapted last (it tried to keep clear), or the one acting.
-      const Arm arm = block.spans[AdaptationOrder(block).back()].arm;
+      const Arm arm = block.spans[order.back()].arm;
       std::ostringstream os;
       os << "the arms would collide in the acts of demo [" << block.t_begin_s << ", "
          << block.t_end_s << "] s at demo t = " << t << " s: " << pair.a << " and " << pair.b << " "
@@ -205,7 +195,7 @@ bool Adapter::ClearOfEachOther(const ActBlock& block, const std::vector<size_t>&
   std::vector<TimedJoints> again;
   if (AdaptSpan(span, &other, &again)) {
     std::vector<TimedJoints> before = std::exchange((*adapted)[first], std::move(again));
-    if (CheckArmsApart(block, *adapted)) {
+    if (CheckArmsApart(block, order, *adapted)) {
       ClearFailure();
       return true;
     }
