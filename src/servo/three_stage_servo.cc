@@ -1,5 +1,6 @@
 #include "odil/servo/three_stage_servo.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -113,14 +114,23 @@ ThreeStageServo::ThreeStageServo(BottleneckViews views, const kinematics::ArmMod
     : views_(std::move(views)),
       model_(model),
       options_(std::move(options)),
-      ik_(model, [&] {
-        kinematics::DifferentialIkOptions ik = options_.ik;
-        // 4-DoF control still servoes the tilt, to the demo bottleneck's (see
-        // ConstrainToFourDof), so the differential IK always tracks the full twist.
-        ik.mode = kinematics::IkMode::k6Dof;
-        return ik;
-      }()),
-      ukf_(options_.ukf) {
+      ik_(model,
+          [&] {
+            kinematics::DifferentialIkOptions ik = options_.ik;
+            // 4-DoF control still servoes the tilt, to the demo bottleneck's (see
+            // ConstrainToFourDof), so the differential IK always tracks the full twist.
+            ik.mode = kinematics::IkMode::k6Dof;
+            return ik;
+          }()),
+      ukf_([&] {
+        estimation::DelayedMeasurementUkfOptions ukf;
+        ukf.filter = options_.ukf;
+        // Long enough for a global result (its latency after hand-over) plus the wrist frames'
+        // largest age; an invalid latency is named by Validate below.
+        const double latency_s = options_.global_latency_s;
+        ukf.history_s = 2.0 + (std::isfinite(latency_s) ? std::clamp(latency_s, 0.0, 10.0) : 0.0);
+        return ukf;
+      }()) {
   options_.Validate();
   if (model.arm() != views_.servo_arm) {
     throw std::invalid_argument("ThreeStageServo: the arm model is not the servo arm's");
@@ -294,7 +304,8 @@ void ThreeStageServo::Stage1(const StepInputs& in, std::optional<GlobalObservati
       }
     }
     if (sample) {
-      wrist_window_.push_back({ConstrainToFourDof(*sample), estimate ? estimate->num_inliers : 0});
+      wrist_window_.push_back(
+          {ConstrainToFourDof(*sample), estimate ? estimate->num_inliers : 0, WristStamp(in)});
       while (static_cast<int>(wrist_window_.size()) > options_.stability_window) {
         wrist_window_.pop_front();
       }
@@ -533,29 +544,33 @@ void ThreeStageServo::EnterStage2(StepRecord* record) {
   wrist_failures_ = 0;
   stage3_small_steps_ = 0;
   const geometry::Matrix6d P_prior = options_.prior_std.array().square().matrix().asDiagonal();
-  const auto init = ukf_.Initialize(*X_RBt_prior_, P_prior);
+  // The bottleneck is static, so the prior holds from the window's first frame on.
+  const double t_init_s = wrist_window_.empty() ? last_step_t_s_ : wrist_window_.front().stamp_s;
+  const auto init = ukf_.Initialize(t_init_s, *X_RBt_prior_, P_prior);
   if (!init.ok()) {
     Fail(std::string("UKF refused the global prior: ") + init.message, record);
     return;
   }
-  // The window's estimates are the first measurements.
+  // The window's estimates are the first measurements, with the filter's default covariance.
+  const geometry::Matrix6d R_window =
+      options_.ukf.default_measurement_std.array().square().matrix().asDiagonal();
   int rejected = 0;
   for (const WristSample& s : wrist_window_) {
-    if (!ukf_.Update(s.X_RBt).accepted()) ++rejected;
+    if (!ukf_.Update(s.stamp_s, s.X_RBt, R_window).accepted()) ++rejected;
   }
   record->event = "stage 2: wrist camera stable";
   if (rejected == static_cast<int>(wrist_window_.size())) {
     // The stable, confident wrist estimates contradict the prior beyond the gate: the global
     // estimate was wrong (a flip, a calibration error). Restart the filter on the wrist camera.
-    const auto restart = ukf_.Initialize(wrist_window_.back().X_RBt, P_prior * 0.25);
+    const auto restart =
+        ukf_.Initialize(wrist_window_.back().stamp_s, wrist_window_.back().X_RBt, P_prior * 0.25);
     (void)restart;
     record->event += "; global prior contradicted by the wrist camera, filter restarted on it";
   }
 }
 
 void ThreeStageServo::Stage2(const StepInputs& in, const Pose& X_RE, StepRecord* record) {
-  const double dt_s = last_step_t_s_ < 0.0 ? 0.0 : std::max(0.0, in.t_s - last_step_t_s_);
-  (void)ukf_.Predict(dt_s);
+  (void)ukf_.AdvanceTo(in.t_s);
   if (in.wrist != nullptr) {
     const auto estimate = WristEstimate(in, record);
     if (estimate) {
@@ -583,7 +598,7 @@ void ThreeStageServo::Stage2(const StepInputs& in, const Pose& X_RE, StepRecord*
   record->error_translation_m = geometry::TranslationDistance(X_RE, X_RBt);
   record->error_rotation_rad = geometry::RotationDistance(X_RE, X_RBt);
   const estimation::RelativePoseCheck check =
-      ukf_.CheckRelativePose(X_RE, in.X_ECw, options_.stage3_entry);
+      ukf_.filter().CheckRelativePose(X_RE, in.X_ECw, options_.stage3_entry);
   stage3_small_steps_ = check.small ? stage3_small_steps_ + 1 : 0;
   if (stage3_small_steps_ >= options_.stage3_window) {
     EnterStage3(record);
@@ -606,13 +621,15 @@ bool ThreeStageServo::FuseWrist(const StepInputs& in, const Pose& X_CwCwB,
     R(i + 3, i + 3) =
         std::max(R(i + 3, i + 3), options_.wrist_min_std_rad * options_.wrist_min_std_rad);
   }
-  const auto update = ukf_.Update(z, R);
+  // At the frame's capture time: a global result fused meanwhile may be stamped later.
+  const double stamp_s = WristStamp(in);
+  const auto update = ukf_.Update(stamp_s, z, R);
   if (update.accepted()) {
     wrist_failures_ = 0;
     return true;
   }
-  if (ukf_.consecutive_rejections() >= options_.max_consecutive_rejections) {
-    const auto restart = ukf_.Initialize(z, R * 4.0);
+  if (ukf_.filter().consecutive_rejections() >= options_.max_consecutive_rejections) {
+    const auto restart = ukf_.Initialize(stamp_s, z, R * 4.0);
     (void)restart;
     record->event = "stage " + std::string(stage_ == Stage::kStage3 ? "3" : "2") +
                     ": wrist estimates keep contradicting the filter; restarted on them";
@@ -759,8 +776,7 @@ void ThreeStageServo::Stage3Geometry(const StepInputs& in, const Pose& X_RE, Ste
   // top-down view, where only the silhouette's depth edges fix it) and can jump to another fit
   // of a symmetric shape, so it goes through the filter as in stage 2: averaged, gated, and
   // with what the shape does not fix held at the filter's value (the global prior's).
-  const double dt_s = last_step_t_s_ < 0.0 ? 0.0 : std::max(0.0, in.t_s - last_step_t_s_);
-  (void)ukf_.Predict(dt_s);
+  (void)ukf_.AdvanceTo(in.t_s);
   const auto geometric = GeometryEstimate(in, ukf_.robot_from_test_bottleneck(), record);
   const bool fused = geometric && FuseWrist(in, geometric->X_CwCwB, geometric->covariance,
                                             options_.geometry_covariance_scale, record);
@@ -885,6 +901,7 @@ bool ThreeStageServo::CheckObjectMoved(const GlobalObservation& observation, Ste
   };
   if (!differ(*fresh, *X_RBt_prior_)) {
     moved_votes_ = 0;
+    FuseGlobal(observation, *fresh, record);
     return false;
   }
   // The re-checks must agree with each other too: an object whose pose the global camera
@@ -899,6 +916,37 @@ bool ThreeStageServo::CheckObjectMoved(const GlobalObservation& observation, Ste
   X_RBt_prior_ = fresh;
   record->X_RBt_estimate = fresh;
   return true;
+}
+
+void ThreeStageServo::FuseGlobal(const GlobalObservation& observation, const Pose& X_RBt,
+                                 StepRecord* record) {
+  if (!options_.fuse_global_rechecks || !ukf_.initialized()) return;
+  // The global camera's own uncertainty, the one its prior started the filter with. Its
+  // calibration error is common to the prior and every re-check, so repeated re-checks do not
+  // average it away; against the wrist camera's millimetres they weigh little once it sees the
+  // object, and hold the filter where it does not (a plain object, issue 21).
+  const geometry::Matrix6d R = options_.prior_std.array().square().matrix().asDiagonal();
+  const double stamp_s = std::min(observation.frame_stamp_s, record->t_s);
+  const estimation::StampedUpdateResult fused = ukf_.Update(stamp_s, X_RBt, R);
+  std::string note;
+  if (fused.too_old) {
+    note = Format(
+        "global re-check not fused: its frame (%.2f s) is older than the filter's "
+        "history (from %.2f s)",
+        stamp_s, ukf_.oldest_stamp_s());
+  } else if (!fused.accepted()) {
+    note = std::string("global re-check not fused: ") + estimation::ToString(fused.update.status) +
+           Format(" (NIS %.1f, gate %.1f)", fused.update.nis, fused.update.gate_threshold);
+  } else if (fused.changed_verdicts > 0) {
+    note = "global re-check fused at its frame's time; " + std::to_string(fused.changed_verdicts) +
+           " later wrist measurement(s) judged anew";
+  }
+  if (!note.empty()) record->event += (record->event.empty() ? "" : "; ") + note;
+}
+
+double ThreeStageServo::WristStamp(const StepInputs& in) {
+  if (in.wrist == nullptr || !std::isfinite(in.wrist->stamp_s)) return in.t_s;
+  return std::min(in.wrist->stamp_s, in.t_s);
 }
 
 }  // namespace odil::servo

@@ -808,6 +808,7 @@ void Visit(Fields& f, servo::ThreeStageServoOptions& o) {
   f.Number("global_latency_s", o.global_latency_s, Closed(0.0, 10.0),
            "s of loop time from hand-over to use, 0 = in the loop");
   f.Flag("global_when_ready", o.global_when_ready);
+  f.Flag("fuse_global_rechecks", o.fuse_global_rechecks);
   f.Number("object_moved_m", o.object_moved_m, Gt(0.0), "m");
   f.Number("object_moved_rad", o.object_moved_rad, Gt(0.0), "rad");
   f.Number("timeout_s", o.timeout_s, Gt(0.0), "s");

@@ -33,6 +33,7 @@
 
 #include "odil/camera/rgbd_frame.h"
 #include "odil/estimation/bottleneck_ukf.h"
+#include "odil/estimation/delayed_measurement_ukf.h"
 #include "odil/geometry/pose.h"
 #include "odil/kinematics/arm_model.h"
 #include "odil/kinematics/differential_ik.h"
@@ -120,6 +121,15 @@ struct ThreeStageServoOptions {
   /// 2° by default): 2 cm / 4° covers both at ~2σ.
   geometry::Vector6d prior_std = (geometry::Vector6d() << 0.02, 0.02, 0.02, 0.07, 0.07, 0.07)
                                      .finished();
+  /// Stages 2-3: a global re-check that agrees with the prior (within object_moved_m / _rad) is
+  /// fused into the UKF as a measurement with covariance diag(prior_std²), at its frame's capture
+  /// time (a delayed-measurement update: estimation::DelayedMeasurementUkf, docs/ukf.md). It
+  /// arrives global_latency_s after hand-over; wrist measurements stamped since are fused again
+  /// after it. Off by default: the global camera's calibration error is common to the prior and
+  /// every re-check, and fusing them made the servo's final error slightly worse in the
+  /// realistic world (docs/results/issue22-delayed-global/). Off, the global camera enters the
+  /// filter only as its initial prior.
+  bool fuse_global_rechecks = false;
   /// Wrist measurement covariance: the estimator's (match statistics) scaled by this, floored.
   double wrist_covariance_scale = 4.0;
   double wrist_min_std_m = 0.002;
@@ -250,6 +260,7 @@ class ThreeStageServo final : public VisualServo {
   struct WristSample {
     geometry::Pose X_RBt;
     int inliers = 0;
+    double stamp_s = 0.0;  ///< The frame's capture time.
   };
 
   /// Takes (resets) *global when it uses it as the prior.
@@ -302,6 +313,11 @@ class ThreeStageServo final : public VisualServo {
   void EnterStage3(StepRecord* record);
   void Fail(const std::string& why, StepRecord* record);
   bool CheckObjectMoved(const GlobalObservation& observation, StepRecord* record);
+  /// A re-check that agrees with the prior, fused at its frame's stamp (fuse_global_rechecks).
+  void FuseGlobal(const GlobalObservation& observation, const geometry::Pose& X_RBt,
+                  StepRecord* record);
+  /// The wrist frame's capture time on the loop's clock (never after the step's time).
+  static double WristStamp(const StepInputs& in);
 
   BottleneckViews views_;
   kinematics::ArmModel model_;
@@ -312,7 +328,8 @@ class ThreeStageServo final : public VisualServo {
   std::unique_ptr<perception::WristPoseEstimator> wrist_;
   std::unique_ptr<perception::HomographyEstimator> homography_;
   std::unique_ptr<perception::WristGeometryEstimator> geometry_;  ///< Null unless use_geometry.
-  estimation::BottleneckUkf ukf_;
+  /// Stages 2-3's filter; measurements are fused at their frames' capture times.
+  estimation::DelayedMeasurementUkf ukf_;
 
   Stage stage_ = Stage::kStage1;
   std::string failure_reason_;

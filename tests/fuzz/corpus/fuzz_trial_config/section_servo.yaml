@@ -63,6 +63,9 @@ servo:
   stage3_max_failures: 15  # steps, >= 1
   max_wrist_failures: 30  # steps, >= 1
   global_recheck_period_s: 2  # s, 0 = never, >= 0
+  global_latency_s: 0.4  # s of loop time from hand-over to use, 0 = in the loop, [0, 10]
+  global_when_ready: false
+  fuse_global_rechecks: false
   object_moved_m: 0.03  # m, > 0
   object_moved_rad: 0.17  # rad, > 0
   timeout_s: 60  # s, > 0
