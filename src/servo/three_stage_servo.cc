@@ -323,7 +323,8 @@ void ThreeStageServo::Stage1(const StepInputs& in, std::optional<GlobalObservati
       if (std::sqrt(sum_m2 / n) <= options_.stage2_max_spread_m &&
           std::sqrt(sum_rad2 / n) <= options_.stage2_max_spread_rad) {
         EnterStage2(record);
-        Stage2(in, X_RE, record);
+        // This frame's features are measured already: fused once, by the stage-2 step.
+        if (stage_ == Stage::kStage2) Stage2OnEstimate(in, X_RE, estimate, record);
         return;
       }
     }
@@ -551,28 +552,39 @@ void ThreeStageServo::EnterStage2(StepRecord* record) {
     Fail(std::string("UKF refused the global prior: ") + init.message, record);
     return;
   }
-  // The window's estimates are the first measurements, with the filter's default covariance.
+  // The window's earlier estimates are the first measurements, with the filter's default
+  // covariance. The last one is this frame's; fusing it here too would count it twice.
   const geometry::Matrix6d R_window =
       options_.ukf.default_measurement_std.array().square().matrix().asDiagonal();
+  const int earlier = static_cast<int>(wrist_window_.size()) - 1;
   int rejected = 0;
-  for (const WristSample& s : wrist_window_) {
+  for (int i = 0; i < earlier; ++i) {
+    const WristSample& s = wrist_window_[i];
     if (!ukf_.Update(s.stamp_s, s.X_RBt, R_window).accepted()) ++rejected;
   }
   record->event = "stage 2: wrist camera stable";
-  if (rejected == static_cast<int>(wrist_window_.size())) {
+  if (earlier > 0 && rejected == earlier) {
     // The stable, confident wrist estimates contradict the prior beyond the gate: the global
     // estimate was wrong (a flip, a calibration error). Restart the filter on the wrist camera.
-    const auto restart =
-        ukf_.Initialize(wrist_window_.back().stamp_s, wrist_window_.back().X_RBt, P_prior * 0.25);
+    // On the last of them: this frame's is fused by the step that follows.
+    const WristSample& last_earlier = wrist_window_[earlier - 1];
+    const auto restart = ukf_.Initialize(last_earlier.stamp_s, last_earlier.X_RBt, P_prior * 0.25);
     (void)restart;
     record->event += "; global prior contradicted by the wrist camera, filter restarted on it";
   }
 }
 
 void ThreeStageServo::Stage2(const StepInputs& in, const Pose& X_RE, StepRecord* record) {
+  std::optional<perception::WristEstimate> estimate;
+  if (in.wrist != nullptr) estimate = WristEstimate(in, record);
+  Stage2OnEstimate(in, X_RE, estimate, record);
+}
+
+void ThreeStageServo::Stage2OnEstimate(const StepInputs& in, const Pose& X_RE,
+                                       const std::optional<perception::WristEstimate>& estimate,
+                                       StepRecord* record) {
   (void)ukf_.AdvanceTo(in.t_s);
   if (in.wrist != nullptr) {
-    const auto estimate = WristEstimate(in, record);
     if (estimate) {
       (void)FuseWrist(in, estimate->X_CwCwB, estimate->covariance, options_.wrist_covariance_scale,
                       record);

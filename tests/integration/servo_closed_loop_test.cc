@@ -66,10 +66,28 @@ TEST_F(ServoClosedLoop, ConvergesFromAMovedObjectIn4Dof) {
   // 6 cm slide and 25° turn of the box; the arm starts 8 cm back along its approach axis and
   // 5 cm aside of the new bottleneck, turned by 15°.
   const Pose start(geometry::RotZ(15.0 * M_PI / 180.0), Eigen::Vector3d(0.05, 0.0, -0.08));
-  const Outcome o = MoveAndServo(*world_, *model_, *bottleneck_,
-                                 MovedBox(bottleneck_->X_RO_demo, 0.04, 0.045, 25.0 * M_PI / 180.0),
-                                 start, ThreeStageServoOptions{});
+  const ThreeStageServoOptions options;
+  const ThreeStageServo* servo = nullptr;
+  int kept_at_stage2_entry = -1;  // The filter's measurements after the step that starts stage 2.
+  const Outcome o = MoveAndRun(
+      *world_, *model_, *bottleneck_,
+      MovedBox(bottleneck_->X_RO_demo, 0.04, 0.045, 25.0 * M_PI / 180.0),
+      [&](const Pose& X_RBt) { return X_RBt * start; },
+      [&]() -> std::unique_ptr<VisualServo> {
+        auto made = std::make_unique<ThreeStageServo>(bottleneck_->views, *model_, options);
+        servo = made.get();
+        return made;
+      },
+      [&](const StepRecord& record) -> std::optional<Pose> {
+        if (kept_at_stage2_entry < 0 && record.stage == Stage::kStage2) {
+          kept_at_stage2_entry = servo->ukf().history_size();
+        }
+        return std::nullopt;
+      });
   ASSERT_TRUE(o.run.converged) << o.run.failure_reason;
+  // Each frame of the stability window is fused once: the last one, the entry step's own, by
+  // the stage-2 step rather than a second time with the window.
+  EXPECT_EQ(kept_at_stage2_entry, options.stability_window);
   // All three stages ran, in order.
   ASSERT_GE(o.run.stages.size(), 4u);
   EXPECT_EQ(o.run.stages[0].stage, Stage::kStage1);

@@ -254,6 +254,8 @@ class ThreeStageServo final : public VisualServo {
   /// The TCP pose at convergence (Section III-B: the optimal bottleneck is the EE pose that
   /// aligns the wrist images).
   std::optional<geometry::Pose> X_RBt() const override { return X_RBt_final_; }
+  /// The stage-2/3 filter with its kept measurements (for tests and step reports).
+  const estimation::DelayedMeasurementUkf& ukf() const { return ukf_; }
   const ThreeStageServoOptions& options() const { return options_; }
 
  private:
@@ -267,6 +269,10 @@ class ThreeStageServo final : public VisualServo {
   void Stage1(const StepInputs& in, std::optional<GlobalObservation>* global,
               const geometry::Pose& X_RE, StepRecord* record);
   void Stage2(const StepInputs& in, const geometry::Pose& X_RE, StepRecord* record);
+  /// Stage 2 on this frame's feature estimate, already made (nullopt: it failed).
+  void Stage2OnEstimate(const StepInputs& in, const geometry::Pose& X_RE,
+                        const std::optional<perception::WristEstimate>& estimate,
+                        StepRecord* record);
   void Stage3(const StepInputs& in, const geometry::Pose& X_RE, StepRecord* record);
   /// Eq. 2 on a delivered observation (segmentation + registration, GlobalWorker); nullopt
   /// (and record->event) when refused. Priors near rejected_priors_ are skipped; with
@@ -309,6 +315,8 @@ class ThreeStageServo final : public VisualServo {
   /// In 4-DoF mode, keep only yaw about R's z of the rotation change from the demo bottleneck.
   geometry::Pose ConstrainToFourDof(const geometry::Pose& X_RBt) const;
   void EnterStage1(const std::string& why, StepRecord* record);
+  /// Starts the UKF at the prior and fuses the stability window but its last sample, which is
+  /// this frame's: the stage-2 step that follows fuses it, once, with its own covariance.
   void EnterStage2(StepRecord* record);
   void EnterStage3(StepRecord* record);
   void Fail(const std::string& why, StepRecord* record);
