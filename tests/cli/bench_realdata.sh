@@ -17,8 +17,9 @@ fi
 OUT="$WORK/bench"
 "$ODIL" bench realdata --data "$DATA" --pairs 8 --out "$OUT" > "$WORK/log.txt" 2> "$WORK/progress.txt"
 grep -q "odil bench realdata --data" "$WORK/log.txt" || fail "the command line is not printed"
-for row in "SIFT+MNN/ratio" "ORB+MNN/ratio" "AKAZE+MNN/ratio"; do
-  [ "$(grep -c "| $row " "$WORK/log.txt")" -eq 2 ] || fail "expected two $row rows"
+# Each detector with and without RANSAC; SIFT once more at full resolution.
+for row in "SIFT+MNN/ratio:3" "ORB+MNN/ratio:2" "AKAZE+MNN/ratio:2"; do
+  [ "$(grep -c "| ${row%:*} " "$WORK/log.txt")" -eq "${row#*:}" ] || fail "expected ${row#*:} ${row%:*} rows"
 done
 grep -q "pair 8/8" "$WORK/progress.txt" || fail "no progress lines on stderr"
 [ -s "$OUT/results.md" ] && [ -s "$OUT/results.json" ] || fail "results files missing"
@@ -26,7 +27,10 @@ python3 - "$OUT/results.json" <<'PY'
 import json, math, sys
 j = json.load(open(sys.argv[1]))
 stage2, stage3 = j['tables']
-assert len(stage2['rows']) == 6 and len(stage3['rows']) == 3
+assert len(stage2['rows']) == 7 and len(stage3['rows']) == 3
+for row in stage2['rows'] + stage3['rows']:
+    # Every estimate costs some CPU time, and the percentiles are ordered.
+    assert 0 < row['cpu median'] <= row['cpu p99'], row
 for row in stage2['rows']:
     assert row['pairs'] == 8 and 0 <= row['fail'] <= 100, row
     for key in ('t median', 't p90', 't max', 'r median', 'r p90', 'r max'):
@@ -38,7 +42,11 @@ for row in stage3['rows']:
 # SIFT with RANSAC on real pairs a few cm apart: errors of a few cm / deg at most (the tag poses
 # are themselves uncertain at ~1 deg, docs/bench-matchers.md); an inverted or mis-scaled
 # estimate would be off by the whole motion (up to 11 cm / 9 deg on these pairs).
-sift = [r for r in stage2['rows'] if r['method'] == 'SIFT+MNN/ratio' and r['RANSAC+weights'] == 'yes'][0]
-assert sift['fail'] == 0 and sift['r median'] < 3.0 and sift['t median'] < 50.0, sift
+sift = [r for r in stage2['rows'] if r['method'] == 'SIFT+MNN/ratio' and r['RANSAC+weights'] == 'yes']
+assert [r['scale, features'] for r in sift] == ['0.5 x, 500', '1 x, 2000'], sift
+for r in sift:
+    assert r['fail'] == 0 and r['r median'] < 3.0 and r['t median'] < 50.0, r
+# Four times the pixels and features cost more CPU time.
+assert sift[1]['cpu median'] > sift[0]['cpu median'], sift
 PY
 echo "bench_realdata: all checks passed"

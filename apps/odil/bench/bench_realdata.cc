@@ -149,16 +149,25 @@ std::vector<PairSpec> MakePairs(const Dataset& d, int count) {
 
 struct Errors {
   std::vector<double> t_mm, r_deg, inliers;
+  std::vector<double> cpu_ms;  // The estimate's thread CPU time: its cost on one idle core.
   int failures = 0;
   int n = 0;
 };
 
-void Add(Errors* e, bool ok, double t_mm, double r_deg, int inliers) {
+void Add(Errors* e, bool ok, double t_mm, double r_deg, int inliers, double cpu_ms) {
   ++e->n;
   e->failures += !ok;
   e->t_mm.push_back(t_mm);
   e->r_deg.push_back(r_deg);
   e->inliers.push_back(inliers);
+  e->cpu_ms.push_back(cpu_ms);
+}
+
+// "0.5 x, 500": the detection scale and the feature budget of a row.
+std::string Resolution(const perception::FeatureOptions& features) {
+  char text[64];
+  std::snprintf(text, sizeof(text), "%g x, %d", features.downscale, features.max_features);
+  return text;
 }
 
 void Run(const BenchRealdataArgs& args) {
@@ -188,14 +197,31 @@ void Run(const BenchRealdataArgs& args) {
   std::printf("%s\n%zu pairs of %s\n\n", command.c_str(), pairs.size(), args.data.c_str());
   std::fflush(stdout);
 
+  // Every row at the config's resolution and feature budget (the defaults: 0.5 x, 500), and
+  // SIFT once more at full resolution with 2000 features: what precision the loop's budget buys
+  // on real images (issue 22), beside what it costs.
   struct Row {
     std::string detector, label;
     bool ransac = false;
+    bool full_resolution = false;
   };
   const std::vector<Row> rows = {
-      {"sift", "SIFT+MNN/ratio", true},   {"sift", "SIFT+MNN/ratio", false},
-      {"orb", "ORB+MNN/ratio", true},     {"orb", "ORB+MNN/ratio", false},
-      {"akaze", "AKAZE+MNN/ratio", true}, {"akaze", "AKAZE+MNN/ratio", false}};
+      {"sift", "SIFT+MNN/ratio", true},       {"sift", "SIFT+MNN/ratio", false},
+      {"sift", "SIFT+MNN/ratio", true, true}, {"orb", "ORB+MNN/ratio", true},
+      {"orb", "ORB+MNN/ratio", false},        {"akaze", "AKAZE+MNN/ratio", true},
+      {"akaze", "AKAZE+MNN/ratio", false}};
+  constexpr int kFullResolutionFeatures = 2000;
+  auto row_options = [&](const Row& row) {
+    perception::WristPoseEstimatorOptions options = effective.servo.wrist;
+    options.features.type = row.detector;
+    options.use_ransac = options.use_weights = row.ransac;
+    options.max_depth_m = args.max_depth_m;
+    if (row.full_resolution) {
+      options.features.downscale = 1.0;
+      options.features.max_features = kFullResolutionFeatures;
+    }
+    return options;
+  };
   const std::vector<std::string> detectors = {"sift", "orb", "akaze"};
   std::vector<Errors> stage2(rows.size());
   std::map<std::string, Errors> stage3;
@@ -214,16 +240,12 @@ void Run(const BenchRealdataArgs& args) {
     motion_t_mm.push_back(10.0 * motion.translation_cm);
     motion_r_deg.push_back(motion.rotation_deg);
     for (std::size_t r = 0; r < rows.size(); ++r) {
-      perception::WristPoseEstimatorOptions options = effective.servo.wrist;
-      options.features.type = rows[r].detector;
-      options.use_ransac = options.use_weights = rows[r].ransac;
-      options.max_depth_m = args.max_depth_m;
-      perception::WristPoseEstimator estimator(frame0, whole, options);
+      perception::WristPoseEstimator estimator(frame0, whole, row_options(rows[r]));
       const perception::WristEstimate e = estimator.Estimate(frame1);
       // A failure counts as the identity (no motion), as in bench matchers.
       const RelativePoseError err = ComputeRelativePoseError(e.X_CwCwB, X_C1C0_true);
       Add(&stage2[r], e.ok(), 10.0 * err.translation_cm, err.rotation_deg,
-          e.ok() ? e.num_inliers : 0);
+          e.ok() ? e.num_inliers : 0, e.timing.total_cpu_ms);
     }
     for (const std::string& detector : detectors) {
       // Without a config, the estimator's own defaults (the servo's differ only in rho_from_depth,
@@ -239,7 +261,7 @@ void Run(const BenchRealdataArgs& args) {
           h.ok() ? geometry::ExpSO3(h.theta_u) : Eigen::Quaterniond::Identity(),
           Eigen::Vector3d::Zero());
       const double r_deg = geometry::RotationDistance(X_C1C0_rotation, X_C1C0_true) * 180.0 / M_PI;
-      Add(&stage3[detector], h.ok(), NAN, r_deg, h.ok() ? h.num_inliers : 0);
+      Add(&stage3[detector], h.ok(), NAN, r_deg, h.ok() ? h.num_inliers : 0, h.timing.total_cpu_ms);
     }
     std::fprintf(stderr, "[bench realdata] pair %zu/%zu (frames %d-%d): %.0f s\n", p + 1,
                  pairs.size(), pairs[p].bottleneck, pairs[p].live,
@@ -249,6 +271,7 @@ void Run(const BenchRealdataArgs& args) {
   BenchTable table2("Stage two on real RGB-D pairs (visp-rbt-apriltag) vs AprilTag ground truth",
                     {{"method"},
                      {"RANSAC+weights"},
+                     {"scale, features"},
                      {"pairs"},
                      {"fail", "%", 1},
                      {"t median", "mm", 2},
@@ -257,15 +280,19 @@ void Run(const BenchRealdataArgs& args) {
                      {"r median", "deg", 2},
                      {"r p90", "deg", 2},
                      {"r max", "deg", 2},
-                     {"median inliers"}});
+                     {"median inliers"},
+                     {"cpu median", "ms", 1},
+                     {"cpu p99", "ms", 1}});
   table2.SetCommand(command);
   for (std::size_t r = 0; r < rows.size(); ++r) {
     const Errors& e = stage2[r];
     table2.AddRow({rows[r].label, std::string(rows[r].ransac ? "yes" : "no (paper)"),
-                   static_cast<std::int64_t>(e.n), 100.0 * e.failures / e.n, Percentile(e.t_mm, 50),
-                   Percentile(e.t_mm, 90), Percentile(e.t_mm, 100), Percentile(e.r_deg, 50),
-                   Percentile(e.r_deg, 90), Percentile(e.r_deg, 100),
-                   static_cast<std::int64_t>(std::lround(Percentile(e.inliers, 50)))});
+                   Resolution(row_options(rows[r]).features), static_cast<std::int64_t>(e.n),
+                   100.0 * e.failures / e.n, Percentile(e.t_mm, 50), Percentile(e.t_mm, 90),
+                   Percentile(e.t_mm, 100), Percentile(e.r_deg, 50), Percentile(e.r_deg, 90),
+                   Percentile(e.r_deg, 100),
+                   static_cast<std::int64_t>(std::lround(Percentile(e.inliers, 50))),
+                   Percentile(e.cpu_ms, 50), Percentile(e.cpu_ms, 99)});
   }
   BenchTable table3("Stage three (homography decomposition) rotation on the same pairs",
                     {{"method"},
@@ -274,14 +301,17 @@ void Run(const BenchRealdataArgs& args) {
                      {"r median", "deg", 2},
                      {"r p90", "deg", 2},
                      {"r max", "deg", 2},
-                     {"median inliers"}});
+                     {"median inliers"},
+                     {"cpu median", "ms", 1},
+                     {"cpu p99", "ms", 1}});
   table3.SetCommand(command);
   for (const std::string& detector : detectors) {
     const Errors& e = stage3[detector];
     table3.AddRow({detector + "+MNN/ratio+MAGSAC++", static_cast<std::int64_t>(e.n),
                    100.0 * e.failures / e.n, Percentile(e.r_deg, 50), Percentile(e.r_deg, 90),
                    Percentile(e.r_deg, 100),
-                   static_cast<std::int64_t>(std::lround(Percentile(e.inliers, 50)))});
+                   static_cast<std::int64_t>(std::lround(Percentile(e.inliers, 50))),
+                   Percentile(e.cpu_ms, 50), Percentile(e.cpu_ms, 99)});
   }
   char note[768];
   std::snprintf(note, sizeof(note),
@@ -302,6 +332,10 @@ void Run(const BenchRealdataArgs& args) {
         "Errors: t = |t_est - t_true| of X_C1C0 (mm), r = angle of R_est R_true^-1 (deg). A "
         "failed estimate counts as the identity (error = the true motion) in the distribution "
         "and in 'fail'.");
+    t->AddNote(
+        "cpu: the estimate's thread CPU time with one library thread, i.e. its cost on one "
+        "idle core (the bottleneck's features, extracted once, not counted); wall time on a "
+        "shared machine is longer. Reported, never used for a decision.");
     t->AddNote(
         "Caveats: depth reads ~2% farther than the tag board implies (data README), which "
         "scales stage two's translation by ~1.02 (rotation unaffected; --depth-factor 0.98 "
