@@ -1,5 +1,9 @@
 #include "odil/servo/global_worker.h"
 
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <stdexcept>
@@ -7,6 +11,22 @@
 
 namespace odil::servo {
 namespace {
+
+// The worker runs at this much lower priority than the loop (nice +10: the kernel's share is
+// about 1/10 of the loop's while both want the core). On a core of its own it changes nothing;
+// on a core shared with the loop, the loop's step pre-empts the registration instead of
+// sharing the core with it. Which step takes a result never depends on it (kModelled).
+constexpr int kWorkerNiceIncrement = 10;
+
+// Linux keeps a nice value per thread: PRIO_PROCESS with a thread id changes that thread only.
+// A refusal (a sandbox without the right) leaves it as it was: timing only, never a result.
+void LowerThisThreadsPriority() {
+  const id_t tid = static_cast<id_t>(gettid());
+  errno = 0;
+  const int nice_now = getpriority(PRIO_PROCESS, tid);
+  if (errno != 0) return;
+  (void)setpriority(PRIO_PROCESS, tid, nice_now + kWorkerNiceIncrement);
+}
 
 double MsSince(std::chrono::steady_clock::time_point since) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - since)
@@ -30,6 +50,7 @@ void GlobalWorker::Submit(const camera::RgbdFrame& frame, const geometry::Pose& 
   due_t_s_ = t_s + latency_s_;
   // The copy is the worker's own: the loop's frame buffers are reused by the camera.
   pending_ = std::async(std::launch::async, [job = job_, frame = camera::Clone(frame), X_RCg, t_s] {
+    LowerThisThreadsPriority();  // A new thread per job (std::launch::async): nothing adds up.
     const auto start = std::chrono::steady_clock::now();
     GlobalObservation observation = job(frame);
     observation.handed_over_t_s = t_s;

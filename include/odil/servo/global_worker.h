@@ -11,7 +11,9 @@
 //              compute time (ThreeStageServoOptions::global_latency_s, docs/servo.md); a result
 //              that took longer than that in wall time is flagged (over_latency) for reports.
 //   kWhenReady (a real robot) at the first step after the thread has finished.
-// One job at a time: the loop asks for a global frame only when the worker is free.
+// One job at a time: the loop asks for a global frame only when the worker is free. The job's
+// thread runs at nice +10 below the loop's, so that on a shared core the loop pre-empts it.
+// That changes wall times only (docs/servo.md, docs/results/issue22-loop-one-core/).
 
 #include <functional>
 #include <future>

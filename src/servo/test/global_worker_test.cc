@@ -1,7 +1,10 @@
 #include "odil/servo/global_worker.h"
 
 #include <gtest/gtest.h>
+#include <sys/resource.h>
+#include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <stdexcept>
@@ -110,6 +113,28 @@ TEST(GlobalWorker, DestroyingItWithAJobRunningWaitsForTheJob) {
     worker.Submit(SmallFrame(0.0), geometry::Pose(), 0.0);
   }
   EXPECT_TRUE(finished.load());
+}
+
+// This thread's nice value (Linux keeps one per thread).
+int ThisThreadsNice() { return getpriority(PRIO_PROCESS, static_cast<id_t>(gettid())); }
+
+// The worker runs below the loop's priority, so that on a shared core the loop's step pre-empts
+// the registration; the loop's own thread, and the next job's thread, are not changed by it.
+TEST(GlobalWorker, TheJobRunsAtALowerPriorityThanTheLoop) {
+  const int loop_nice = ThisThreadsNice();
+  for (int job = 0; job < 2; ++job) {
+    int job_nice = -100;
+    GlobalWorker worker(
+        [&](const camera::RgbdFrame&) {
+          job_nice = ThisThreadsNice();
+          return GlobalObservation();
+        },
+        GlobalDelivery::kModelled, 0.0);
+    worker.Submit(SmallFrame(0.0), geometry::Pose(), 0.0);
+    ASSERT_TRUE(worker.Poll(0.0).has_value());
+    EXPECT_EQ(job_nice, std::min(19, loop_nice + 10)) << "job " << job;
+    EXPECT_EQ(ThisThreadsNice(), loop_nice);
+  }
 }
 
 }  // namespace
