@@ -254,7 +254,7 @@ class ThreeStageServo final : public VisualServo {
   /// The TCP pose at convergence (Section III-B: the optimal bottleneck is the EE pose that
   /// aligns the wrist images).
   std::optional<geometry::Pose> X_RBt() const override { return X_RBt_final_; }
-  /// The stage-2/3 filter with its kept measurements (for tests and step reports).
+  /// The stage-2/3 filter with its kept measurements (read by the closed-loop tests).
   const estimation::DelayedMeasurementUkf& ukf() const { return ukf_; }
   const ThreeStageServoOptions& options() const { return options_; }
 
